@@ -1,0 +1,465 @@
+"""The model layer: a prototype's URDF on Pinocchio, in its independent coordinates.
+
+Equations of motion (docs/model.md, eq. M1)::
+
+    M(q) q̈ + C(q, q̇) q̇ + g(q) = B τ + Q_a(q, q̇)
+
+with ``g = ∂V/∂q`` and ``C q̇ + g = nonlinear_effects``; the thesis writes the same as
+``M q̈ = n + n_a + B τ`` with ``n = −(C q̇ + g)``.
+
+Mimic joints (Larus's four-bar, Icarus's coupled wing joints) are holonomic constraints
+``q_full = G q + c`` with a constant ``G``. Pinocchio's mimic support is silently wrong for the
+Coriolis matrix (shared/spec/pinocchio-notes.md), so every quantity here is computed on the model
+loaded *without* mimics, where all of Pinocchio's algorithms are exact, and projected::
+
+    M = Gᵀ M_full G,   C = Gᵀ C_full(q_full, G q̇) G,   g = Gᵀ g_full,   J = J_full G.
+
+This is exact because ``G`` is constant: the reduced Lagrangian is the full one evaluated on
+``q_full = G q + c``.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+
+from ._validate import as_vector
+from .errors import FlapwingValueError, ModelFileError
+from .spec import PROTOTYPE_NAMES, PrototypeSpec, load_spec
+from .urdfgen import URDF_DIR, ac_frame_name, urdf_xml
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class JointCoupling:
+    """How the full model's joint coordinates follow the independent ones.
+
+    ``q_full[joints] = matrix @ q[joints] + offset``; the same ``matrix`` maps velocities.
+    """
+
+    full_names: tuple  # joint names of the no-mimic model, in its order
+    independent_names: tuple  # actuated joint names, in the order of our coordinates
+    matrix: np.ndarray  # (n_full, n_independent)
+    offset: np.ndarray  # (n_full,) [rad]
+
+
+def _read_urdf(text: str, source: str) -> yourdfpy.URDF:
+    try:
+        urdf = yourdfpy.URDF.load(
+            _TextFile(text), build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False
+        )
+    except Exception as err:  # yourdfpy raises lxml, KeyError and AttributeError on bad files
+        raise ModelFileError(f"{source} is not a valid URDF: {err}") from err
+    if urdf.robot is None or not urdf.robot.links:
+        raise ModelFileError(f"{source} is not a valid URDF: it has no <robot> with links")
+    return urdf
+
+
+class _TextFile:
+    """A file-like wrapper so yourdfpy reads URDF text without a path on disk."""
+
+    def __init__(self, text: str):
+        self._bytes = text.encode("utf-8")
+        self._pos = 0
+
+    def read(self, size: int = -1) -> bytes:
+        end = len(self._bytes) if size is None or size < 0 else self._pos + size
+        chunk = self._bytes[self._pos : end]
+        self._pos += len(chunk)
+        return chunk
+
+
+def _coupling(urdf: yourdfpy.URDF, full_names, independent) -> JointCoupling:
+    joints = {j.name: j for j in urdf.robot.joints}
+    matrix = np.zeros((len(full_names), len(independent)))
+    offset = np.zeros(len(full_names))
+    for row, name in enumerate(full_names):
+        joint = joints[name]
+        if joint.mimic is None:
+            matrix[row, independent.index(name)] = 1.0
+            continue
+        primary = joint.mimic.joint
+        if primary not in independent:
+            raise ModelFileError(
+                f"joint {name!r} mimics {primary!r}, which is not an independent joint "
+                f"(expected one of {list(independent)})"
+            )
+        matrix[row, independent.index(primary)] = joint.mimic.multiplier or 1.0
+        offset[row] = joint.mimic.offset or 0.0
+    return JointCoupling(tuple(full_names), tuple(independent), matrix, offset)
+
+
+class RobotModel:
+    """A prototype on Pinocchio, with quantities in its independent coordinates.
+
+    Coordinates: fixed base, ``q = (θ_a1, …)`` over :attr:`joint_names` and ``v = q̇``.
+    Floating base, ``q = (p, quat_xyzw, θ…)`` (``nq = 7 + n``) and ``v = (v_b, ω_b, θ̇…)``
+    (``nv = 6 + n``) with the base twist in body axes, Pinocchio's free-flyer convention.
+
+    Use :func:`load_prototype` to make one. Methods are not thread-safe: they share one
+    ``pin.Data``.
+    """
+
+    def __init__(self, urdf_text: str, spec: PrototypeSpec | None = None, *,
+                 floating: bool = False, source: str = "<urdf>"):
+        self.spec = spec
+        self.source = source
+        self.floating = floating
+        self.urdf_text = urdf_text
+        urdf = _read_urdf(urdf_text, source)
+        try:
+            if floating:
+                self.pin_model = pin.buildModelFromXML(urdf_text, pin.JointModelFreeFlyer())
+            else:
+                self.pin_model = pin.buildModelFromXML(urdf_text)
+        except (RuntimeError, ValueError) as err:
+            raise ModelFileError(f"Pinocchio cannot build a model from {source}: {err}") from err
+        self.pin_model.gravity.linear = np.asarray(
+            spec.gravity if spec is not None else (0.0, 0.0, -9.81), dtype=float
+        )
+        self.pin_data = self.pin_model.createData()
+
+        first = 2 if floating else 1
+        full_names = tuple(self.pin_model.names[first:])
+        for jid in range(first, self.pin_model.njoints):
+            if self.pin_model.joints[jid].nv != 1 or self.pin_model.joints[jid].nq != 1:
+                raise ModelFileError(
+                    f"{source}: joint {self.pin_model.names[jid]!r} is not a bounded revolute or "
+                    "prismatic joint; only one-degree-of-freedom joints are supported"
+                )
+        if spec is not None:
+            independent = spec.actuated_joints
+        else:
+            independent = tuple(n for n in urdf.actuated_joint_names if n in full_names)
+        self.coupling = _coupling(urdf, full_names, list(independent))
+        self.joint_names = self.coupling.independent_names
+        self.n_joints = len(self.joint_names)
+        nb_q, nb_v = (7, 6) if floating else (0, 0)
+        self._nb_q, self._nb_v = nb_q, nb_v
+        self.nq = nb_q + self.n_joints
+        self.nv = nb_v + self.n_joints
+
+        n_full = len(full_names)
+        self._G = np.zeros((nb_v + n_full, self.nv))
+        self._G[:nb_v, :nb_v] = np.eye(nb_v)
+        self._G[nb_v:, nb_v:] = self.coupling.matrix
+        self._GT = np.ascontiguousarray(self._G.T)
+        self._identity_coupling = self._G.shape[0] == self.nv and np.array_equal(
+            self._G, np.eye(self.nv)
+        )
+        self.actuation_matrix = np.zeros((self.nv, self.n_joints))
+        self.actuation_matrix[nb_v:, :] = np.eye(self.n_joints)
+
+        lower = self.pin_model.lowerPositionLimit[nb_q:]
+        upper = self.pin_model.upperPositionLimit[nb_q:]
+        index = [full_names.index(n) for n in self.joint_names]
+        self.lower_limits = np.array(lower[index])
+        self.upper_limits = np.array(upper[index])
+        self.velocity_limits = np.array(self.pin_model.velocityLimit[nb_v:][index])
+        self.effort_limits = np.array(self.pin_model.effortLimit[nb_v:][index])
+
+        self.section_names = tuple(s.name for s in spec.sections) if spec is not None else tuple(
+            f.name[: -len("_ac")] for f in self.pin_model.frames if f.name.endswith("_ac")
+        )
+        self._ac_frame_ids = [self.frame_id(ac_frame_name(n)) for n in self.section_names]
+
+    # -- coordinates ---------------------------------------------------------------------
+
+    def __repr__(self) -> str:
+        base = "floating" if self.floating else "fixed"
+        name = self.spec.name if self.spec is not None else self.source
+        return f"RobotModel({name!r}, base={base}, nq={self.nq}, nv={self.nv})"
+
+    @property
+    def name(self) -> str:
+        """Prototype name (or the URDF's robot name)."""
+        return self.spec.name if self.spec is not None else self.pin_model.name
+
+    def check_q(self, q, name: str = "q") -> np.ndarray:
+        """``q`` as a finite vector of length :attr:`nq`, or a :class:`FlapwingError`."""
+        q = as_vector(q, self.nq, name)
+        if self.floating:
+            norm = np.linalg.norm(q[3:7])
+            if not np.isclose(norm, 1.0, atol=1e-6):
+                raise FlapwingValueError(
+                    f"{name}[3:7] must be a unit quaternion (x, y, z, w), its norm is {norm:.6g}"
+                )
+        return q
+
+    def check_v(self, v, name: str = "v") -> np.ndarray:
+        """``v`` as a finite vector of length :attr:`nv`, or a :class:`FlapwingError`."""
+        return as_vector(v, self.nv, name)
+
+    def neutral(self) -> np.ndarray:
+        """All joint angles zero (and the base at the origin, level)."""
+        q = np.zeros(self.nq)
+        if self.floating:
+            q[6] = 1.0
+        return q
+
+    def home(self) -> np.ndarray:
+        """The prototype's reference pose (its data file's ``home_deg``; else zero)."""
+        q = self.neutral()
+        if self.spec is not None:
+            q[self._nb_q :] = self.spec.home_vector()
+        return q
+
+    def random_configuration(self, rng: np.random.Generator, box: float = 1.0) -> np.ndarray:
+        """A configuration with joint angles uniform within their limits.
+
+        The base (floating models) is uniform in a cube of half-side ``box`` [m] with a uniformly
+        random attitude; Pinocchio's own sampler returns infinities there.
+        """
+        q = np.empty(self.nq)
+        if self.floating:
+            q[:3] = rng.uniform(-box, box, 3)
+            quat = rng.normal(size=4)
+            q[3:7] = quat / np.linalg.norm(quat)
+        q[self._nb_q :] = rng.uniform(self.lower_limits, self.upper_limits)
+        return q
+
+    def full_configuration(self, q: np.ndarray) -> np.ndarray:
+        """Configuration of the no-mimic Pinocchio model for independent coordinates ``q``."""
+        joints = self.coupling.matrix @ q[self._nb_q :] + self.coupling.offset
+        if self.floating:
+            return np.concatenate([q[:7], joints])
+        return joints
+
+    def full_velocity(self, v: np.ndarray) -> np.ndarray:
+        """Velocity of the no-mimic model, ``G v``."""
+        return v if self._identity_coupling else self._G @ v
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``q ⊕ dq``: add a velocity-space step (on SE(3) for the floating base)."""
+        if not self.floating:
+            return q + dq
+        out = np.empty_like(q)
+        out[:7] = pin.integrate(self._base_model, q[:7], dq[:6])
+        out[7:] = q[7:] + dq[6:]
+        return out
+
+    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """``q1 ⊖ q0``: the velocity-space step from ``q0`` to ``q1``."""
+        if not self.floating:
+            return q1 - q0
+        return np.concatenate([pin.difference(self._base_model, q0[:7], q1[:7]), q1[7:] - q0[7:]])
+
+    @property
+    def _base_model(self) -> pin.Model:
+        if not hasattr(self, "_free_flyer"):
+            self._free_flyer = pin.Model()
+            self._free_flyer.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
+        return self._free_flyer
+
+    # -- dynamics ------------------------------------------------------------------------
+
+    def _project(self, full: np.ndarray) -> np.ndarray:
+        if self._identity_coupling:
+            return full
+        return self._GT @ full @ self._G if full.ndim == 2 else self._GT @ full
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Joint-space inertia ``M(q)`` (nv × nv, symmetric positive definite)."""
+        q = self.check_q(q)
+        full = pin.crba(self.pin_model, self.pin_data, self.full_configuration(q))
+        return self._project(np.array(full))
+
+    def nonlinear_effects(self, q, v) -> np.ndarray:
+        """``C(q, q̇) q̇ + g(q)``: the thesis's ``−n``."""
+        q, v = self.check_q(q), self.check_v(v)
+        full = pin.nonLinearEffects(
+            self.pin_model, self.pin_data, self.full_configuration(q), self.full_velocity(v)
+        )
+        return self._project(np.array(full))
+
+    def gravity(self, q) -> np.ndarray:
+        """Generalised gravity ``g(q) = ∂V/∂q``."""
+        q = self.check_q(q)
+        full = pin.computeGeneralizedGravity(
+            self.pin_model, self.pin_data, self.full_configuration(q)
+        )
+        return self._project(np.array(full))
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """Coriolis matrix ``C(q, q̇)`` with ``Ṁ − 2C`` skew-symmetric.
+
+        Computed on the no-mimic model and projected (see the module docstring): Pinocchio's
+        ``computeCoriolisMatrix`` is wrong on mimic models.
+        """
+        q, v = self.check_q(q), self.check_v(v)
+        full = pin.computeCoriolisMatrix(
+            self.pin_model, self.pin_data, self.full_configuration(q), self.full_velocity(v)
+        )
+        return self._project(np.array(full))
+
+    def forward_dynamics(self, q, v, tau, generalized_force=None) -> np.ndarray:
+        """Accelerations ``q̈`` from ``M q̈ = B τ + Q − (C q̇ + g)``.
+
+        Parameters
+        ----------
+        q, v
+            State.
+        tau
+            Actuator torques, one per independent joint (length :attr:`n_joints`) [N m].
+        generalized_force
+            Extra generalised force ``Q`` (length :attr:`nv`), e.g. aerodynamics.
+        """
+        q, v = self.check_q(q), self.check_v(v)
+        tau = as_vector(tau, self.n_joints, "tau")
+        rhs = self.actuation_matrix @ tau - self.nonlinear_effects(q, v)
+        if generalized_force is not None:
+            rhs += as_vector(generalized_force, self.nv, "generalized_force")
+        return np.linalg.solve(self.mass_matrix(q), rhs)
+
+    def potential_energy(self, q) -> float:
+        """Gravitational potential energy ``V(q)`` [J]."""
+        q = self.check_q(q)
+        return float(pin.computePotentialEnergy(self.pin_model, self.pin_data,
+                                                self.full_configuration(q)))
+
+    def kinetic_energy(self, q, v) -> float:
+        """Kinetic energy ``½ q̇ᵀ M q̇`` [J]."""
+        q, v = self.check_q(q), self.check_v(v)
+        return float(pin.computeKineticEnergy(self.pin_model, self.pin_data,
+                                              self.full_configuration(q), self.full_velocity(v)))
+
+    def center_of_mass(self, q) -> np.ndarray:
+        """Position of the whole system's centre of mass in world axes [m]."""
+        q = self.check_q(q)
+        return np.array(pin.centerOfMass(self.pin_model, self.pin_data, self.full_configuration(q)))
+
+    def momentum(self, q, v) -> np.ndarray:
+        """Linear and angular momentum about the world origin, world axes: ``(p, L)``."""
+        q, v = self.check_q(q), self.check_v(v)
+        qf, vf = self.full_configuration(q), self.full_velocity(v)
+        hg = pin.computeCentroidalMomentum(self.pin_model, self.pin_data, qf, vf)
+        com = self.pin_data.com[0]
+        return np.concatenate([hg.linear, hg.angular + np.cross(com, hg.linear)])
+
+    # -- kinematics ----------------------------------------------------------------------
+
+    def frame_id(self, name: str) -> int:
+        """Pinocchio frame id of a URDF link or joint name."""
+        if not self.pin_model.existFrame(name):
+            links = sorted({f.name for f in self.pin_model.frames if f.type == pin.FrameType.BODY})
+            raise FlapwingValueError(f"{self.name} has no frame {name!r}; links are {links}")
+        return self.pin_model.getFrameId(name)
+
+    def placements(self, q) -> dict:
+        """World placement (4×4) of every URDF link, by name."""
+        q = self.check_q(q)
+        pin.framesForwardKinematics(self.pin_model, self.pin_data, self.full_configuration(q))
+        return {
+            frame.name: self.pin_data.oMf[fid].homogeneous.copy()
+            for fid, frame in enumerate(self.pin_model.frames)
+            if frame.type == pin.FrameType.BODY
+        }
+
+    def frame_placement(self, q, name: str) -> np.ndarray:
+        """World placement (4×4) of the frame ``name``."""
+        fid = self.frame_id(name)
+        q = self.check_q(q)
+        pin.framesForwardKinematics(self.pin_model, self.pin_data, self.full_configuration(q))
+        return self.pin_data.oMf[fid].homogeneous.copy()
+
+    def ac_kinematics(self, q):
+        """Aerodynamic centres: positions, link rotations and linear-velocity Jacobians.
+
+        Returns
+        -------
+        positions : (N, 3)
+            AC positions in world axes [m].
+        rotations : (N, 3, 3)
+            ``R_0^i``: DH frame i (the AC frame's axes) in world axes.
+        jacobians : (N, 3, nv)
+            ``J_a`` with ``v_a = J_a q̇`` in world axes. In link axes: ``R_0^iᵀ J_a``.
+        """
+        q = self.check_q(q)
+        return self._ac_kinematics(self.full_configuration(q))
+
+    def _ac_kinematics(self, qf: np.ndarray):
+        model, data = self.pin_model, self.pin_data
+        pin.computeJointJacobians(model, data, qf)
+        pin.updateFramePlacements(model, data)
+        n = len(self._ac_frame_ids)
+        positions = np.empty((n, 3))
+        rotations = np.empty((n, 3, 3))
+        jacobians = np.empty((n, 3, self.nv))
+        for k, fid in enumerate(self._ac_frame_ids):
+            placement = data.oMf[fid]
+            positions[k] = placement.translation
+            rotations[k] = placement.rotation
+            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+            jacobians[k] = jac if self._identity_coupling else jac @ self._G
+        return positions, rotations, jacobians
+
+    def ac_jacobians(self, q, axes: str = "world") -> np.ndarray:
+        """Linear-velocity Jacobians of the aerodynamic centres, ``(N, 3, nv)``.
+
+        ``axes="world"``: ``v_a`` in world axes; ``axes="link"``: in the axes of each section's
+        DH frame i (the thesis's ``J_a^{v i}``).
+        """
+        _, rotations, jacobians = self.ac_kinematics(q)
+        if axes == "world":
+            return jacobians
+        if axes == "link":
+            return np.einsum("nji,njk->nik", rotations, jacobians)
+        raise FlapwingValueError(f"axes must be 'world' or 'link', got {axes!r}")
+
+
+def load_prototype(name_or_path, *, fixed_base: bool | None = None) -> RobotModel:
+    """Load a prototype as a :class:`RobotModel`.
+
+    Parameters
+    ----------
+    name_or_path
+        ``"daedalus"``, ``"larus"``, ``"icarus"``; a :class:`PrototypeSpec`; or the path of a
+        prototype data file (``.toml``) or of a URDF file (``.urdf``; then no wing sections are
+        known beyond frames named ``*_ac``).
+    fixed_base
+        Floating prototypes (Icarus) load with a free-flyer root unless ``fixed_base=True``
+        (a wind-tunnel mount). Fixed-base prototypes cannot float.
+
+    Raises
+    ------
+    FlapwingValueError
+        Unknown name or missing file.
+    ModelFileError
+        A file that is not a valid prototype or URDF.
+    """
+    spec, urdf_text, source = None, None, None
+    if isinstance(name_or_path, PrototypeSpec):
+        spec = name_or_path
+        urdf_text, source = urdf_xml(spec), f"<spec {spec.name}>"
+    elif isinstance(name_or_path, str) and name_or_path in PROTOTYPE_NAMES:
+        spec = load_spec(name_or_path)
+        path = URDF_DIR / f"{name_or_path}.urdf"
+        urdf_text, source = path.read_text(encoding="utf-8"), str(path)
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise FlapwingValueError(
+                f"unknown prototype {str(name_or_path)!r}: expected one of "
+                f"{list(PROTOTYPE_NAMES)}, or the path of a .toml data file or a .urdf file"
+            )
+        if path.suffix == ".toml":
+            spec = load_spec(path)
+            urdf_text, source = urdf_xml(spec), str(path)
+        else:
+            try:
+                urdf_text = path.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as err:
+                raise ModelFileError(f"cannot read {path} as a URDF text file: {err}") from err
+            source = str(path)
+    floating = spec is not None and spec.base == "floating"
+    if fixed_base is not None:
+        if not fixed_base and not floating:
+            raise FlapwingValueError(f"{source} has a fixed base; it cannot load floating")
+        floating = not fixed_base
+    return RobotModel(urdf_text, spec, floating=floating, source=source)

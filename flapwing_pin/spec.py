@@ -1,0 +1,475 @@
+"""Prototype descriptions: the data files in ``flapwing_pin/prototypes`` as frozen dataclasses.
+
+A prototype is a root link (a fixed base, or a floating body) carrying one or more serial chains
+described by standard Denavit–Hartenberg parameters,
+``T_{i-1}^{i} = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)``, and a set of wing sections. The data files
+give angles in degrees (keys ending in ``_deg``); everything here is in SI units and radians.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FlapwingValueError, ModelFileError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+PROTOTYPE_DIR = Path(__file__).parent / "prototypes"
+PROTOTYPE_NAMES = ("daedalus", "larus", "icarus")
+COM_REFERENCES = ("proximal_joint", "dh_frame")
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def axes_to_rotation(axes) -> np.ndarray:
+    """Rotation whose columns are the signed unit axes named in ``axes``.
+
+    ``["-z", "x", "-y"]`` means: first new axis along −z, second along +x, third along −y of the
+    old frame. The result maps coordinates in the new frame to the old one.
+
+    Raises
+    ------
+    FlapwingValueError
+        If a name is not one of ``x, y, z`` with an optional sign, or the frame is not
+        right-handed.
+    """
+    if len(axes) != 3:
+        raise FlapwingValueError(f"axes must name three axes, got {list(axes)!r}")
+    cols = []
+    for name in axes:
+        text = str(name).strip()
+        sign = -1.0 if text.startswith("-") else 1.0
+        key = text.lstrip("+-")
+        if key not in _AXES:
+            raise FlapwingValueError(
+                f"axis {name!r} is not one of 'x', 'y', 'z' with an optional sign"
+            )
+        col = np.zeros(3)
+        col[_AXES[key]] = sign
+        cols.append(col)
+    rot = np.column_stack(cols)
+    if not np.isclose(np.linalg.det(rot), 1.0):
+        raise FlapwingValueError(f"axes {list(axes)!r} do not form a right-handed frame")
+    return rot
+
+
+def dh_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
+    """Standard DH transform ``Rz(θ) Tz(d) Tx(a) Rx(α)`` as a 4×4 matrix."""
+    ct, st = math.cos(theta), math.sin(theta)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class Mimic:
+    """A joint whose angle follows another: ``q = multiplier · q_primary + offset``."""
+
+    joint: str
+    multiplier: float
+    offset: float = 0.0  # [rad]
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """One DH link and the joint that moves it.
+
+    The joint rotates about ``z_{i-1}``; its coordinate ``q`` gives the DH angle
+    ``θ_i = sign · q`` (``sign = -1`` for the thesis's negated left-wing angles).
+    """
+
+    name: str
+    joint: str
+    d: float  # [m]
+    a: float  # [m]
+    alpha: float  # [rad]
+    mass: float  # [kg]
+    inertia: tuple  # 3×3 [kg m²] about the COM, axes of DH frame i
+    com: tuple  # [m] COM as tabulated; see PrototypeSpec.com_reference
+    limit: tuple = (-math.pi, math.pi)  # [rad] joint coordinate range
+    velocity_limit: float = 40.0  # [rad/s]
+    effort_limit: float = 10.0  # [N m]
+    sign: float = 1.0
+    mimic: Mimic | None = None
+
+    def __post_init__(self):
+        if self.mass < 0.0 or not math.isfinite(self.mass):
+            raise FlapwingValueError(f"link {self.name!r}: mass must be >= 0, got {self.mass}")
+        inertia = np.asarray(self.inertia, dtype=float)
+        if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T):
+            raise FlapwingValueError(f"link {self.name!r}: inertia must be a symmetric 3x3")
+        if np.linalg.eigvalsh(inertia).min() < -1e-15:
+            raise FlapwingValueError(f"link {self.name!r}: inertia must be positive semidefinite")
+        if len(self.com) != 3:
+            raise FlapwingValueError(f"link {self.name!r}: com must have 3 entries")
+        if not self.limit[0] < self.limit[1]:
+            raise FlapwingValueError(f"link {self.name!r}: limit {self.limit} is not increasing")
+        if self.sign not in (1.0, -1.0):
+            raise FlapwingValueError(f"link {self.name!r}: sign must be +1 or -1, got {self.sign}")
+
+    @property
+    def constant_transform(self) -> np.ndarray:
+        """``Tz(d) Tx(a) Rx(α)``: from the rotated joint frame to DH frame i."""
+        return dh_transform(0.0, self.d, self.a, self.alpha)
+
+    def com_in_dh_frame(self, reference: str) -> np.ndarray:
+        """COM position in DH frame i under the given reading of the COM table.
+
+        With ``"proximal_joint"`` the table is measured from the origin of frame i−1 in frame-i
+        axes; that origin sits at ``−(a, d sin α, d cos α)`` in frame i.
+        """
+        com = np.asarray(self.com, dtype=float)
+        if reference == "dh_frame":
+            return com
+        proximal = np.array([self.a, self.d * math.sin(self.alpha), self.d * math.cos(self.alpha)])
+        return com - proximal
+
+
+@dataclass(frozen=True)
+class ChainSpec:
+    """A serial chain of DH links whose frame 0 is fixed in ``parent``."""
+
+    name: str
+    parent: str
+    origin: tuple  # 4×4 placement of DH frame 0 in the parent link frame
+    links: tuple  # of LinkSpec
+
+
+@dataclass(frozen=True)
+class BodySpec:
+    """The floating root body of a free-flying prototype."""
+
+    name: str
+    mass: float  # [kg]
+    inertia: tuple  # 3×3 [kg m²] about the COM, body axes
+    com: tuple  # [m] in the body frame
+    size: tuple = (0.3, 0.08, 0.08)  # [m] visual box
+
+
+@dataclass(frozen=True)
+class SectionSpec:
+    """A wing section: its aerodynamic centre and section frame B fixed in a link.
+
+    ``rotation`` has the B axes (b1 forward, b2 right, b3 down) as columns in DH-frame-i axes,
+    so ``v_link = rotation @ v_B``.
+    """
+
+    name: str
+    link: str
+    ac: tuple  # [m] aerodynamic centre in DH frame i
+    rotation: tuple  # 3×3, columns b1, b2, b3 in DH frame i
+    area: float  # [m²] 2-D section area
+
+    def __post_init__(self):
+        if not (math.isfinite(self.area) and self.area >= 0.0):
+            raise FlapwingValueError(
+                f"section {self.name!r}: area must be a finite number >= 0 m^2, got {self.area}"
+            )
+        rot = np.asarray(self.rotation, dtype=float)
+        if rot.shape != (3, 3) or not np.allclose(rot.T @ rot, np.eye(3), atol=1e-9):
+            raise FlapwingValueError(f"section {self.name!r}: rotation must be orthonormal 3x3")
+        if not np.isclose(np.linalg.det(rot), 1.0):
+            raise FlapwingValueError(f"section {self.name!r}: rotation must be right-handed")
+
+
+@dataclass(frozen=True)
+class PrototypeSpec:
+    """A whole prototype: root, chains, sections and model-wide settings."""
+
+    name: str
+    description: str
+    base: str  # "fixed" or "floating"
+    chains: tuple  # of ChainSpec
+    sections: tuple = ()  # of SectionSpec
+    body: BodySpec | None = None
+    com_reference: str = "proximal_joint"
+    gravity: tuple = (0.0, 0.0, -9.81)  # [m/s²] world axes
+    home: tuple = ()  # ((joint, angle [rad]), ...) reference pose; missing joints are 0
+    source: str = ""  # the data file it was read from, for messages
+
+    def __post_init__(self):
+        if self.base not in ("fixed", "floating"):
+            raise FlapwingValueError(f"base must be 'fixed' or 'floating', got {self.base!r}")
+        if self.base == "floating" and self.body is None:
+            raise FlapwingValueError("a floating prototype needs a [body] table")
+        if self.com_reference not in COM_REFERENCES:
+            raise FlapwingValueError(
+                f"com_reference must be one of {COM_REFERENCES}, got {self.com_reference!r}"
+            )
+        names = [link.name for link in self.links]
+        joints = [link.joint for link in self.links]
+        for kind, seq in (("link", names), ("joint", joints)):
+            dup = sorted({n for n in seq if seq.count(n) > 1})
+            if dup:
+                raise FlapwingValueError(f"{self.name}: duplicate {kind} names {dup}")
+        for link in self.links:
+            if link.mimic is not None and link.mimic.joint not in self.actuated_joints:
+                raise FlapwingValueError(
+                    f"{self.name}: joint {link.joint!r} mimics {link.mimic.joint!r}, which is "
+                    f"not an actuated joint (expected one of {list(self.actuated_joints)})"
+                )
+        for sec in self.sections:
+            if sec.link not in names:
+                raise FlapwingValueError(
+                    f"{self.name}: section {sec.name!r} is on unknown link {sec.link!r}; "
+                    f"expected one of {names}"
+                )
+        for joint, _ in self.home:
+            if joint not in self.actuated_joints:
+                raise FlapwingValueError(f"{self.name}: home pose names unknown joint {joint!r}")
+
+    @property
+    def root_link(self) -> str:
+        """Name of the root link of the URDF."""
+        return self.body.name if self.body is not None else "base"
+
+    @property
+    def links(self) -> tuple:
+        """All links of all chains, chain by chain."""
+        return tuple(link for chain in self.chains for link in chain.links)
+
+    @property
+    def actuated_joints(self) -> tuple:
+        """Names of the independent joint coordinates, in data-file order (θ1, θ2, …)."""
+        return tuple(link.joint for link in self.links if link.mimic is None)
+
+    @property
+    def mass(self) -> float:
+        """Total mass [kg]."""
+        body = self.body.mass if self.body is not None else 0.0
+        return body + sum(link.mass for link in self.links)
+
+    def link(self, name: str) -> LinkSpec:
+        """The link called ``name``."""
+        for link in self.links:
+            if link.name == name:
+                return link
+        raise FlapwingValueError(
+            f"{self.name} has no link {name!r}; expected one of {[x.name for x in self.links]}"
+        )
+
+    def home_vector(self) -> np.ndarray:
+        """The reference pose as a vector over :attr:`actuated_joints` [rad]."""
+        home = dict(self.home)
+        return np.array([home.get(j, 0.0) for j in self.actuated_joints])
+
+    def replace_link(self, name: str, **changes) -> PrototypeSpec:
+        """A copy with the fields of link ``name`` changed (e.g. ``alpha=math.pi / 2``)."""
+        self.link(name)
+        chains = tuple(
+            dataclasses.replace(
+                chain,
+                links=tuple(
+                    dataclasses.replace(link, **changes) if link.name == name else link
+                    for link in chain.links
+                ),
+            )
+            for chain in self.chains
+        )
+        return dataclasses.replace(self, chains=chains)
+
+    def with_areas(self, areas) -> PrototypeSpec:
+        """A copy with new section areas, from a mapping name → area or a sequence in order."""
+        if isinstance(areas, dict):
+            unknown = set(areas) - {s.name for s in self.sections}
+            if unknown:
+                raise FlapwingValueError(
+                    f"{self.name}: unknown sections {sorted(unknown)}; expected "
+                    f"{[s.name for s in self.sections]}"
+                )
+            values = [areas.get(s.name, s.area) for s in self.sections]
+        else:
+            values = list(areas)
+            if len(values) != len(self.sections):
+                raise FlapwingValueError(
+                    f"{self.name}: expected {len(self.sections)} areas, got {len(values)}"
+                )
+        sections = tuple(
+            dataclasses.replace(s, area=float(a)) for s, a in zip(self.sections, values)
+        )
+        return dataclasses.replace(self, sections=sections)
+
+
+def _inertia(table: dict, where: str) -> tuple:
+    if "inertia" in table:
+        mat = np.asarray(table["inertia"], dtype=float)
+    elif "inertia_diag" in table:
+        mat = np.diag(np.asarray(table["inertia_diag"], dtype=float))
+    else:
+        raise ModelFileError(f"{where}: needs 'inertia' (3x3) or 'inertia_diag' (3 values)")
+    if mat.shape != (3, 3):
+        raise ModelFileError(f"{where}: inertia must be 3x3, got shape {mat.shape}")
+    return tuple(map(tuple, mat))
+
+
+def _angle(table: dict, key: str, where: str, default=None) -> float:
+    if key + "_deg" in table:
+        return math.radians(float(table[key + "_deg"]))
+    if key in table:
+        return float(table[key])
+    if default is not None:
+        return default
+    raise ModelFileError(f"{where}: missing '{key}_deg' (or '{key}' in rad)")
+
+
+def _origin(table: dict, where: str) -> tuple:
+    pose = np.eye(4)
+    pose[:3, 3] = np.asarray(table.get("origin_xyz", (0.0, 0.0, 0.0)), dtype=float)
+    if "origin_axes" in table:
+        pose[:3, :3] = axes_to_rotation(table["origin_axes"])
+    elif "origin_rpy_deg" in table:
+        roll, pitch, yaw = np.radians(np.asarray(table["origin_rpy_deg"], dtype=float))
+        pose[:3, :3] = _rpy_matrix(roll, pitch, yaw)
+    return tuple(map(tuple, pose))
+
+
+def _rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """URDF's fixed-axis roll-pitch-yaw: ``Rz(yaw) Ry(pitch) Rx(roll)``."""
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _link(table: dict, where: str) -> LinkSpec:
+    where = f"{where}, link {table.get('name', '?')!r}"
+    try:
+        mimic = None
+        if "mimic" in table:
+            m = table["mimic"]
+            mimic = Mimic(str(m["joint"]), float(m["multiplier"]), float(m.get("offset", 0.0)))
+        limit = tuple(math.radians(x) for x in table.get("limit_deg", (-180.0, 180.0)))
+        return LinkSpec(
+            name=str(table["name"]),
+            joint=str(table["joint"]),
+            d=float(table["d"]),
+            a=float(table["a"]),
+            alpha=_angle(table, "alpha", where),
+            mass=float(table["mass"]),
+            inertia=_inertia(table, where),
+            com=tuple(float(x) for x in table["com"]),
+            limit=limit,
+            velocity_limit=float(table.get("velocity_limit", 40.0)),
+            effort_limit=float(table.get("effort_limit", 10.0)),
+            sign=float(table.get("sign", 1.0)),
+            mimic=mimic,
+        )
+    except KeyError as err:
+        raise ModelFileError(f"{where}: missing key {err}") from err
+    except FlapwingValueError as err:
+        raise ModelFileError(f"{where}: {err}") from err
+
+
+def spec_from_dict(data: dict, source: str = "<dict>") -> PrototypeSpec:
+    """Build a :class:`PrototypeSpec` from the parsed contents of a data file."""
+    try:
+        chains = tuple(
+            ChainSpec(
+                name=str(c["name"]),
+                parent=str(c.get("parent", "base")),
+                origin=_origin(c, f"{source}, chain {c['name']!r}"),
+                links=tuple(_link(link, f"{source}, chain {c['name']!r}") for link in c["links"]),
+            )
+            for c in data["chains"]
+        )
+        body = None
+        if "body" in data:
+            b = data["body"]
+            body = BodySpec(
+                name=str(b.get("name", "body")),
+                mass=float(b["mass"]),
+                inertia=_inertia(b, f"{source}, [body]"),
+                com=tuple(float(x) for x in b.get("com", (0.0, 0.0, 0.0))),
+                size=tuple(float(x) for x in b.get("size", (0.3, 0.08, 0.08))),
+            )
+        sections = tuple(
+            SectionSpec(
+                name=str(s["name"]),
+                link=str(s["link"]),
+                ac=tuple(float(x) for x in s["ac"]),
+                rotation=tuple(map(tuple, axes_to_rotation(s["axes"])))
+                if "axes" in s
+                else tuple(map(tuple, np.asarray(s["rotation"], dtype=float))),
+                area=float(s["area"]),
+            )
+            for s in data.get("sections", [])
+        )
+        home = tuple((str(k), math.radians(float(v))) for k, v in data.get("home_deg", {}).items())
+        return PrototypeSpec(
+            name=str(data["name"]),
+            description=str(data.get("description", "")),
+            base=str(data.get("base", "fixed")),
+            chains=chains,
+            sections=sections,
+            body=body,
+            com_reference=str(data.get("com_reference", "proximal_joint")),
+            gravity=tuple(float(x) for x in data.get("gravity", (0.0, 0.0, -9.81))),
+            home=home,
+            source=source,
+        )
+    except KeyError as err:
+        raise ModelFileError(f"{source}: missing key {err}") from err
+    except FlapwingValueError as err:
+        if isinstance(err, ModelFileError):
+            raise
+        raise ModelFileError(f"{source}: {err}") from err
+
+
+def load_spec(name_or_path) -> PrototypeSpec:
+    """Read a prototype data file, by prototype name or by path to a TOML file.
+
+    Raises
+    ------
+    ModelFileError
+        If the file cannot be read or does not describe a valid prototype.
+    FlapwingValueError
+        If ``name_or_path`` is neither a known prototype nor an existing file.
+    """
+    if isinstance(name_or_path, str) and name_or_path in PROTOTYPE_NAMES:
+        path = PROTOTYPE_DIR / f"{name_or_path}.toml"
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise FlapwingValueError(
+                f"unknown prototype {str(name_or_path)!r}: expected one of "
+                f"{list(PROTOTYPE_NAMES)} or the path of a .toml data file"
+            )
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise ModelFileError(f"cannot read prototype data file {path}: {err}") from err
+    return spec_from_dict(data, source=str(path))
+
+
+__all__ = [
+    "BodySpec",
+    "ChainSpec",
+    "LinkSpec",
+    "Mimic",
+    "PrototypeSpec",
+    "SectionSpec",
+    "axes_to_rotation",
+    "dh_transform",
+    "load_spec",
+    "spec_from_dict",
+]
