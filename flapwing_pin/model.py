@@ -95,6 +95,18 @@ def _coupling(urdf: yourdfpy.URDF, full_names, independent) -> JointCoupling:
     return JointCoupling(tuple(full_names), tuple(independent), matrix, offset)
 
 
+def _quat_rotation(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion ``(x, y, z, w)``."""
+    x, y, z, w = quat / np.linalg.norm(quat)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
 class RobotModel:
     """A prototype on Pinocchio, with quantities in its independent coordinates.
 
@@ -249,6 +261,34 @@ class RobotModel:
         if not self.floating:
             return q1 - q0
         return np.concatenate([pin.difference(self._base_model, q0[:7], q1[:7]), q1[7:] - q0[7:]])
+
+    def configuration_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``dq/dt`` in configuration coordinates (length :attr:`nq`).
+
+        For the floating base ``ṗ = R v_b`` and ``quaṫ = ½ quat ⊗ (ω_b, 0)``, which lets any
+        Runge–Kutta scheme integrate ``q`` in ``R^nq`` at its full order (followed by
+        :meth:`normalize`).
+        """
+        if not self.floating:
+            return v
+        x, y, z, w = q[3:7]
+        wx, wy, wz = v[3:6]
+        rate = np.empty(self.nq)
+        rate[:3] = _quat_rotation(q[3:7]) @ v[:3]
+        rate[3] = 0.5 * (w * wx + y * wz - z * wy)
+        rate[4] = 0.5 * (w * wy + z * wx - x * wz)
+        rate[5] = 0.5 * (w * wz + x * wy - y * wx)
+        rate[6] = -0.5 * (x * wx + y * wy + z * wz)
+        rate[7:] = v[6:]
+        return rate
+
+    def normalize(self, q: np.ndarray) -> np.ndarray:
+        """``q`` with its base quaternion rescaled to unit length (floating models)."""
+        if not self.floating:
+            return q
+        out = q.copy()
+        out[3:7] /= np.linalg.norm(q[3:7])
+        return out
 
     @property
     def _base_model(self) -> pin.Model:

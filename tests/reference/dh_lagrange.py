@@ -80,8 +80,15 @@ class _ParameterTable:
     """
 
     def __init__(self) -> None:
-        self.symbols: list[sp.Symbol] = []
-        self.values: list[float] = []
+        self._entries: dict[str, tuple[sp.Symbol, float]] = {}
+
+    @property
+    def symbols(self) -> tuple[sp.Symbol, ...]:
+        return tuple(sym for sym, _ in self._entries.values())
+
+    @property
+    def values(self) -> np.ndarray:
+        return np.array([val for _, val in self._entries.values()], dtype=float)
 
     def const(self, value: float, name: str) -> sp.Expr:
         value = float(value)
@@ -89,9 +96,13 @@ class _ParameterTable:
             raise ValueError(f"parameter {name} is not finite: {value!r}")
         if value == round(value) and abs(value) <= 16:
             return sp.Integer(round(value))
+        if name in self._entries:
+            sym, known = self._entries[name]
+            if known != value:
+                raise ValueError(f"parameter {name} registered twice with different values")
+            return sym
         sym = sp.Symbol(name, real=True)
-        self.symbols.append(sym)
-        self.values.append(value)
+        self._entries[name] = (sym, value)
         return sym
 
     def trig(self, angle: float, name: str) -> tuple[sp.Expr, sp.Expr]:
@@ -224,7 +235,9 @@ class LagrangeModel:
         v = self._vec(v, "v")
         frames, _, jv, jw = self._kinematics(q)
         energy = 0.0
-        for m, inertia, t, jvi, jwi in zip(self._masses, self._inertias, frames, jv, jw):
+        for m, inertia, t, jvi, jwi in zip(
+            self._masses, self._inertias, frames, jv, jw, strict=True
+        ):
             vc = jvi @ v
             w = jwi @ v
             r = t[:3, :3]
@@ -332,12 +345,18 @@ def lagrange_model(
     M = sp.zeros(n_q, n_q)
     for i in range(n):
         m_i = table.const(masses[i], f"m_{i + 1}")
+        # Only the upper triangle is read, so the symbolic tensor is exactly
+        # symmetric even if the input is symmetric only to rounding.
         I_sym = sp.Matrix(
-            3,
-            3,
-            lambda r, c: table.const(
-                inertias[i][min(r, c), max(r, c)], f"I_{i + 1}_{min(r, c)}{max(r, c)}"
-            ),
+            [
+                [
+                    table.const(
+                        inertias[i][min(r, c), max(r, c)], f"I_{i + 1}_{min(r, c)}{max(r, c)}"
+                    )
+                    for c in range(3)
+                ]
+                for r in range(3)
+            ]
         )
         jv = jac_v[i]
         # J_w^T R I R^T J_w = (R^T J_w)^T I (R^T J_w). Column j of R_i^T J_w
@@ -387,13 +406,8 @@ def lagrange_model(
     g_vec = sp.Matrix([sp.diff(V, qi) for qi in q])
 
     # --- lambdify --------------------------------------------------------------
-    # Repeated symbol names from table.const (e.g. m_i used twice) map to the
-    # same sympy Symbol, so keep only the first occurrence of each.
-    seen: dict[sp.Symbol, float] = {}
-    for sym, val in zip(table.symbols, table.values):
-        seen.setdefault(sym, val)
-    params = tuple(seen.keys())
-    p_values = np.array(list(seen.values()), dtype=float)
+    params = table.symbols
+    p_values = table.values
     args = (q, params)
 
     def _lam(expr: object) -> object:

@@ -1,0 +1,186 @@
+"""The generated URDFs: up to date, valid, mimic tags kept, same kinematics in yourdfpy."""
+
+import math
+
+import numpy as np
+import pytest
+import yourdfpy
+
+import flapwing_pin as fp
+from flapwing_pin.spec import dh_transform
+from flapwing_pin.urdfgen import URDF_DIR, urdf_xml
+from conftest import PROTOTYPES
+
+
+@pytest.mark.parametrize("name", PROTOTYPES)
+def test_committed_urdf_is_what_the_generator_writes(name):
+    committed = (URDF_DIR / f"{name}.urdf").read_text(encoding="utf-8")
+    assert committed == urdf_xml(fp.load_spec(name)), (
+        f"urdf/{name}.urdf is stale: run `python scripts/build_urdf.py`"
+    )
+
+
+@pytest.mark.parametrize("name", PROTOTYPES)
+def test_urdf_validates_and_keeps_mimics(name):
+    urdf = yourdfpy.URDF.load(str(URDF_DIR / f"{name}.urdf"), build_scene_graph=False,
+                              load_meshes=False)
+    assert urdf.validate(), urdf.errors
+    spec = fp.load_spec(name)
+    mimics = {j.name: j.mimic for j in urdf.robot.joints if j.mimic is not None}
+    expected = {link.joint: link.mimic for link in spec.links if link.mimic is not None}
+    assert set(mimics) == set(expected)
+    for joint, mimic in expected.items():
+        assert mimics[joint].joint == mimic.joint
+        assert mimics[joint].multiplier == pytest.approx(mimic.multiplier, abs=1e-15)
+        assert mimics[joint].offset == pytest.approx(mimic.offset, abs=1e-15)
+    # The same mimics survive a write and a read through yourdfpy's objects.
+    again = yourdfpy.URDF.load(__import__("io").BytesIO(urdf_xml(spec).encode()),
+                               build_scene_graph=False, load_meshes=False)
+    assert {j.name for j in again.robot.joints if j.mimic is not None} == set(expected)
+
+
+def test_mimic_tags_expected_per_prototype():
+    spec = fp.load_spec("larus")
+    assert spec.link("link5").mimic == fp.spec.Mimic("theta4", -1.0, 0.0)
+    ic = fp.load_spec("icarus")
+    assert ic.link("left_link1").mimic.multiplier == -1.0
+    k = ic.link("right_link2").mimic.multiplier
+    assert ic.link("left_link2").mimic.multiplier == -k
+    assert ic.actuated_joints == ("theta1", "theta3", "theta4", "theta5", "theta6")
+
+
+@pytest.mark.parametrize("name", PROTOTYPES)
+def test_yourdfpy_kinematics_equals_pinocchio(name, rng):
+    m = fp.load_prototype(name, fixed_base=True) if name == "icarus" else fp.load_prototype(name)
+    urdf = yourdfpy.URDF.load(str(URDF_DIR / f"{name}.urdf"), build_scene_graph=True,
+                              load_meshes=False)
+    root = m.spec.root_link
+    names = urdf.actuated_joint_names
+    for _ in range(20):
+        q = m.random_configuration(rng)
+        urdf.update_cfg(np.array([q[m.joint_names.index(n)] for n in names]))
+        placements = m.placements(q)
+        for link in urdf.link_map:
+            np.testing.assert_allclose(urdf.get_transform(link, root), placements[link],
+                                       atol=1e-12, err_msg=link)
+
+
+@pytest.mark.parametrize("name", ["daedalus", "larus"])
+def test_dh_frames_follow_the_dh_table(name, rng):
+    """The URDF's ``<link>_dh`` frames are the products of the DH transforms."""
+    m = fp.load_prototype(name)
+    spec = m.spec
+    for _ in range(20):
+        q = m.random_configuration(rng)
+        angles = dict(zip(m.joint_names, q))
+        T = np.eye(4)
+        for link in spec.links:
+            theta = (angles[link.joint] if link.mimic is None
+                     else link.mimic.multiplier * angles[link.mimic.joint] + link.mimic.offset)
+            T = T @ dh_transform(link.sign * theta, link.d, link.a, link.alpha)
+            np.testing.assert_allclose(m.frame_placement(q, f"{link.name}_dh"), T, atol=1e-12)
+
+
+def test_icarus_wings_are_mirror_images(rng):
+    """theta3 = theta5 and theta4 = theta6 mirror the wings in the body's x-z plane."""
+    m = fp.load_prototype("icarus", fixed_base=True)
+    mirror = np.diag([1.0, -1.0, 1.0])
+    for _ in range(20):
+        th1, th3, th4 = rng.uniform(-0.8, 0.8), rng.uniform(0.0, 2.0), rng.uniform(-0.7, 0.7)
+        q = np.array([th1, th3, th4, th3, th4])
+        pl = m.placements(q)
+        for i in range(1, 5):
+            for suffix in ("_dh",):
+                right = pl[f"right_link{i}{suffix}"][:3, 3]
+                left = pl[f"left_link{i}{suffix}"][:3, 3]
+                np.testing.assert_allclose(mirror @ right, left, atol=1e-12)
+        np.testing.assert_allclose(mirror @ m.center_of_mass(q), m.center_of_mass(q), atol=1e-12)
+
+
+def test_icarus_spread_pose_is_a_wing():
+    """At the home pose the hand wings point outboard and the span is about 1.06 m."""
+    m = fp.load_prototype("icarus", fixed_base=True)
+    pl = m.placements(m.home())
+    tip_r, tip_l = pl["right_link4_dh"][:3, 3], pl["left_link4_dh"][:3, 3]
+    assert tip_r[1] == pytest.approx(-0.53) and tip_l[1] == pytest.approx(0.53)
+    assert fp.load_spec("icarus").mass == pytest.approx(0.38)
+
+
+def test_larus_body5_stays_parallel_to_link3(rng):
+    m = fp.load_prototype("larus")
+    for _ in range(20):
+        q = m.random_configuration(rng)
+        pl = m.placements(q)
+        np.testing.assert_allclose(pl["link5_dh"][:3, :3], pl["link3_dh"][:3, :3], atol=1e-12)
+
+
+def test_com_reading_puts_daedalus_links_at_midpoints():
+    m = fp.load_prototype("daedalus")
+    for i in (2, 3, 4):
+        link = m.spec.link(f"link{i}")
+        np.testing.assert_allclose(link.com_in_dh_frame("proximal_joint"), [-0.05, 0, 0],
+                                   atol=1e-15)
+    np.testing.assert_allclose(m.spec.link("link1").com_in_dh_frame("proximal_joint"),
+                               [0.0, 0.0333 - 0.1, 0.0], atol=1e-15)
+
+
+# -- bad input --------------------------------------------------------------------------------
+
+def test_unknown_prototype_name():
+    with pytest.raises(fp.FlapwingError, match=r"unknown prototype 'albatross'.*daedalus"):
+        fp.load_prototype("albatross")
+
+
+def test_wrong_length_q(models):
+    m = models["daedalus"]
+    with pytest.raises(fp.FlapwingError, match=r"q must have shape \(4,\), got shape \(3,\)"):
+        m.mass_matrix(np.zeros(3))
+
+
+def test_nan_state(models):
+    m = models["larus"]
+    with pytest.raises(fp.FlapwingError, match="v must be finite"):
+        m.coriolis_matrix(np.zeros(4), [0.0, math.nan, 0.0, 0.0])
+
+
+def test_bad_quaternion(models):
+    m = models["icarus"]
+    q = m.neutral()
+    q[6] = 2.0
+    with pytest.raises(fp.FlapwingError, match="unit quaternion"):
+        m.gravity(q)
+
+
+def test_file_that_is_not_urdf(tmp_path):
+    bad = tmp_path / "notes.urdf"
+    bad.write_text("this is not XML at all")
+    with pytest.raises(fp.FlapwingError, match="is not a valid URDF"):
+        fp.load_prototype(bad)
+    wrong_xml = tmp_path / "page.urdf"
+    wrong_xml.write_text("<html><body>hello</body></html>")
+    with pytest.raises(fp.FlapwingError, match="is not a valid URDF"):
+        fp.load_prototype(wrong_xml)
+
+
+def test_urdf_path_loads_without_spec():
+    m = fp.load_prototype(URDF_DIR / "larus.urdf")
+    ref = fp.load_prototype("larus")
+    assert m.joint_names == ref.joint_names
+    assert m.section_names == ref.section_names
+    q = np.array([0.1, -0.2, 0.3, 0.4])
+    np.testing.assert_allclose(m.mass_matrix(q), ref.mass_matrix(q), atol=1e-15)
+
+
+def test_fixed_base_prototype_cannot_float():
+    with pytest.raises(fp.FlapwingError, match="fixed base"):
+        fp.load_prototype("daedalus", fixed_base=False)
+
+
+def test_bad_data_values():
+    spec = fp.load_spec("daedalus")
+    with pytest.raises(fp.FlapwingError, match=r"area must be a finite number >= 0"):
+        spec.with_areas([0.0, -0.1, 0.1, 0.05])
+    with pytest.raises(fp.FlapwingError, match="mass must be >= 0"):
+        spec.replace_link("link2", mass=-1.0)
+    with pytest.raises(fp.FlapwingError, match="has no link 'link9'"):
+        spec.replace_link("link9", mass=1.0)
