@@ -408,6 +408,51 @@ class RobotModel:
         pin.framesForwardKinematics(self.pin_model, self.pin_data, self.full_configuration(q))
         return self.pin_data.oMf[fid].homogeneous.copy()
 
+    def point_kinematics(self, q, frames, offsets=None):
+        """Points fixed in frames: positions, frame rotations and linear-velocity Jacobians.
+
+        Parameters
+        ----------
+        q
+            Configuration.
+        frames
+            Frame names (or ids), one per point.
+        offsets
+            ``(N, 3)`` point positions in their frame's axes [m]; default: the frame origins.
+
+        Returns
+        -------
+        positions : (N, 3)
+            Point positions in world axes [m].
+        rotations : (N, 3, 3)
+            Rotation of each frame in world axes.
+        jacobians : (N, 3, nv)
+            ``J`` with ``ṗ = J q̇`` in world axes: ``J = J_v − [R r]ₓ J_ω`` of the frame.
+        """
+        q = self.check_q(q)
+        ids = [f if isinstance(f, (int, np.integer)) else self.frame_id(f) for f in frames]
+        offsets = np.zeros((len(ids), 3)) if offsets is None else np.asarray(offsets, float)
+        return self._point_kinematics(self.full_configuration(q), ids, offsets)
+
+    def _point_kinematics(self, qf: np.ndarray, ids, offsets: np.ndarray):
+        model, data = self.pin_model, self.pin_data
+        pin.computeJointJacobians(model, data, qf)
+        pin.updateFramePlacements(model, data)
+        n = len(ids)
+        positions = np.empty((n, 3))
+        rotations = np.empty((n, 3, 3))
+        jacobians = np.empty((n, 3, self.nv))
+        for k, fid in enumerate(ids):
+            placement = data.oMf[fid]
+            rot = placement.rotation
+            arm = rot @ offsets[k]
+            positions[k] = placement.translation + arm
+            rotations[k] = rot
+            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            lin = jac[:3] - np.cross(arm, jac[3:].T).T if arm.any() else jac[:3]
+            jacobians[k] = lin if self._identity_coupling else lin @ self._G
+        return positions, rotations, jacobians
+
     def ac_kinematics(self, q):
         """Aerodynamic centres: positions, link rotations and linear-velocity Jacobians.
 
@@ -421,23 +466,8 @@ class RobotModel:
             ``J_a`` with ``v_a = J_a q̇`` in world axes. In link axes: ``R_0^iᵀ J_a``.
         """
         q = self.check_q(q)
-        return self._ac_kinematics(self.full_configuration(q))
-
-    def _ac_kinematics(self, qf: np.ndarray):
-        model, data = self.pin_model, self.pin_data
-        pin.computeJointJacobians(model, data, qf)
-        pin.updateFramePlacements(model, data)
-        n = len(self._ac_frame_ids)
-        positions = np.empty((n, 3))
-        rotations = np.empty((n, 3, 3))
-        jacobians = np.empty((n, 3, self.nv))
-        for k, fid in enumerate(self._ac_frame_ids):
-            placement = data.oMf[fid]
-            positions[k] = placement.translation
-            rotations[k] = placement.rotation
-            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-            jacobians[k] = jac if self._identity_coupling else jac @ self._G
-        return positions, rotations, jacobians
+        offsets = np.zeros((len(self._ac_frame_ids), 3))
+        return self._point_kinematics(self.full_configuration(q), self._ac_frame_ids, offsets)
 
     def ac_jacobians(self, q, axes: str = "world") -> np.ndarray:
         """Linear-velocity Jacobians of the aerodynamic centres, ``(N, 3, nv)``.
