@@ -220,12 +220,12 @@ class LagrangeModel:
         q = self._vec(q, "q")
         return np.asarray(self._f_gravity(q, self._p), dtype=float).reshape(self.n_q)
 
-    def potential_energy(self, q: np.ndarray) -> float:
+    def potential_energy(self, q: np.ndarray) -> np.float64:
         """Gravitational potential ``V = sum_i m_i g z_ci`` [J]."""
         q = self._vec(q, "q")
-        return float(self._f_potential(q, self._p))
+        return np.float64(self._f_potential(q, self._p))
 
-    def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
+    def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> np.float64:
         """Kinetic energy summed link by link from COM and angular velocities [J].
 
         Evaluated from the per-link Jacobians rather than ``0.5 v^T M v`` so
@@ -242,7 +242,7 @@ class LagrangeModel:
             w = jwi @ v
             r = t[:3, :3]
             energy += 0.5 * m * vc @ vc + 0.5 * w @ (r @ inertia @ r.T) @ w
-        return float(energy)
+        return np.float64(energy)
 
     def com_positions(self, q: np.ndarray) -> list[np.ndarray]:
         """World COM positions ``p_ci`` of links ``1..n``, each shape ``(3,)`` [m]."""

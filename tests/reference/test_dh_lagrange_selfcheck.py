@@ -174,9 +174,7 @@ def test_planar_two_link_kinematics() -> None:
         np.testing.assert_allclose(frames[2][:3, 2], [0.0, -1.0, 0.0], atol=EXACT_ATOL)
         coms = model.com_positions(q)
         np.testing.assert_allclose(coms[1], base + lc1 * np.array([c1, 0, s1]), atol=EXACT_ATOL)
-        np.testing.assert_allclose(
-            coms[2], elbow + lc2 * np.array([c12, 0, s12]), atol=EXACT_ATOL
-        )
+        np.testing.assert_allclose(coms[2], elbow + lc2 * np.array([c12, 0, s12]), atol=EXACT_ATOL)
         v_pot = 9.81 * (p["m1"] * coms[1][2] + p["m2"] * coms[2][2])
         np.testing.assert_allclose(model.potential_energy(q), v_pot, rtol=EXACT_RTOL)
 
