@@ -180,6 +180,7 @@ class RobotModel:
             f.name[: -len("_ac")] for f in self.pin_model.frames if f.name.endswith("_ac")
         )
         self._ac_frame_ids = [self.frame_id(ac_frame_name(n)) for n in self.section_names]
+        self._mass_cache = None
 
     # -- coordinates ---------------------------------------------------------------------
 
@@ -304,11 +305,34 @@ class RobotModel:
             return full
         return self._GT @ full @ self._G if full.ndim == 2 else self._GT @ full
 
+    def dynamics_terms(self, q: np.ndarray, v: np.ndarray):
+        """``(M(q), h(q, q̇))`` without input checks: the simulation's hot path."""
+        qf, vf = self.full_configuration(q), self.full_velocity(v)
+        mass = self._cached_mass(q, qf)
+        bias = np.array(pin.nonLinearEffects(self.pin_model, self.pin_data, qf, vf))
+        return mass, self._project(bias)
+
+    def control_terms(self, q: np.ndarray, v: np.ndarray):
+        """``(M, C, g)`` without input checks, for control laws in the simulation loop."""
+        qf, vf = self.full_configuration(q), self.full_velocity(v)
+        mass = self._cached_mass(q, qf)
+        cor = np.array(pin.computeCoriolisMatrix(self.pin_model, self.pin_data, qf, vf))
+        grav = np.array(pin.computeGeneralizedGravity(self.pin_model, self.pin_data, qf))
+        return mass, self._project(cor), self._project(grav)
+
+    def _cached_mass(self, q: np.ndarray, qf: np.ndarray) -> np.ndarray:
+        # A plant and a controller on the same model ask for M at the same q in turn.
+        key = q.tobytes()
+        if self._mass_cache is not None and self._mass_cache[0] == key:
+            return self._mass_cache[1]
+        mass = self._project(np.array(pin.crba(self.pin_model, self.pin_data, qf)))
+        self._mass_cache = (key, mass)
+        return mass
+
     def mass_matrix(self, q) -> np.ndarray:
         """Joint-space inertia ``M(q)`` (nv × nv, symmetric positive definite)."""
         q = self.check_q(q)
-        full = pin.crba(self.pin_model, self.pin_data, self.full_configuration(q))
-        return self._project(np.array(full))
+        return self._cached_mass(q, self.full_configuration(q)).copy()
 
     def nonlinear_effects(self, q, v) -> np.ndarray:
         """``C(q, q̇) q̇ + g(q)``: the thesis's ``−n``."""
@@ -439,19 +463,24 @@ class RobotModel:
         pin.computeJointJacobians(model, data, qf)
         pin.updateFramePlacements(model, data)
         n = len(ids)
-        positions = np.empty((n, 3))
         rotations = np.empty((n, 3, 3))
-        jacobians = np.empty((n, 3, self.nv))
+        origins = np.empty((n, 3))
+        frame_jac = np.empty((n, 6, model.nv))
         for k, fid in enumerate(ids):
             placement = data.oMf[fid]
-            rot = placement.rotation
-            arm = rot @ offsets[k]
-            positions[k] = placement.translation + arm
-            rotations[k] = rot
-            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-            lin = jac[:3] - np.cross(arm, jac[3:].T).T if arm.any() else jac[:3]
-            jacobians[k] = lin if self._identity_coupling else lin @ self._G
-        return positions, rotations, jacobians
+            rotations[k] = placement.rotation
+            origins[k] = placement.translation
+            frame_jac[k] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        arms = np.einsum("nij,nj->ni", rotations, offsets)
+        # ṗ = v_o + ω × r = v_o − r × ω, written out over all points at once.
+        ax, ay, az = arms[:, 0, None], arms[:, 1, None], arms[:, 2, None]
+        wx, wy, wz = frame_jac[:, 3], frame_jac[:, 4], frame_jac[:, 5]
+        lin = frame_jac[:, :3].copy()
+        lin[:, 0] -= ay * wz - az * wy
+        lin[:, 1] -= az * wx - ax * wz
+        lin[:, 2] -= ax * wy - ay * wx
+        jacobians = lin if self._identity_coupling else lin @ self._G
+        return origins + arms, rotations, jacobians
 
     def ac_kinematics(self, q):
         """Aerodynamic centres: positions, link rotations and linear-velocity Jacobians.

@@ -49,6 +49,8 @@ class HatBasis:
             )
         check_choice(self.end_policy, END_POLICIES, "end policy")
         object.__setattr__(self, "nodes", tuple(float(x) for x in nodes))
+        object.__setattr__(self, "_nodes", nodes)
+        object.__setattr__(self, "_last", None)
 
     @classmethod
     def uniform(cls, start_deg: float, stop_deg: float, step_deg: float,
@@ -76,15 +78,24 @@ class HatBasis:
 
     def __call__(self, alpha) -> np.ndarray:
         """``φ(α)``: shape ``alpha.shape + (K,)``."""
-        nodes = np.asarray(self.nodes)
         a = np.asarray(alpha, dtype=float)
+        # The plant's forces and the controller's regressor evaluate the same angles in turn.
+        key = (a.shape, a.tobytes())
+        if self._last is not None and self._last[0] == key:
+            return self._last[1].copy()
+        out = self._evaluate(a)
+        object.__setattr__(self, "_last", (key, out))
+        return out.copy()
+
+    def _evaluate(self, a: np.ndarray) -> np.ndarray:
+        nodes = self._nodes
         if self.end_policy == "clamp":
             a = np.clip(a, nodes[0], nodes[-1])
         flat = a.reshape(-1)
         # Index of the segment [α_j, α_{j+1}] holding α; the ends extend the first/last one.
         j = np.clip(np.searchsorted(nodes, flat, side="right") - 1, 0, nodes.size - 2)
-        left, right = nodes[j], nodes[j + 1]
-        t = (flat - left) / (right - left)
+        left = nodes[j]
+        t = (flat - left) / (nodes[j + 1] - left)
         out = np.zeros((flat.size, nodes.size))
         rows = np.arange(flat.size)
         if self.end_policy == "zero":

@@ -172,16 +172,27 @@ class QuasiSteadyAero:
         self._frame_ids = [model.frame_id(dh_frame_name(s.link)) for s in self.sections]
         self._offsets = np.array([s.ac for s in self.sections], dtype=float)
         self._rot_link_b = np.array([s.rotation for s in self.sections], dtype=float)
+        self._last = None
 
     @property
     def n_sections(self) -> int:
         """Number of sections N."""
         return len(self.sections)
 
-    def kinematics(self, q, v, t: float = 0.0) -> SectionState:
-        """Eqs. A1–A3 at state ``(q, q̇)`` and time ``t``."""
-        q, v = self.model.check_q(q), self.model.check_v(v)
-        return self._kinematics(self.model.full_configuration(q), v, t)
+    def kinematics(self, q, v, t: float = 0.0, check: bool = True) -> SectionState:
+        """Eqs. A1–A3 at state ``(q, q̇)`` and time ``t``.
+
+        ``check=False`` skips the input checks (for simulation loops that validated once).
+        """
+        if check:
+            q, v = self.model.check_q(q), self.model.check_v(v)
+        # The plant and a controller sharing this model ask for the same state in turn.
+        key = (t, q.tobytes(), v.tobytes())
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        state = self._kinematics(self.model.full_configuration(q), v, t)
+        self._last = (key, state)
+        return state
 
     def _kinematics(self, qf: np.ndarray, v: np.ndarray, t: float) -> SectionState:
         positions, rot_link, jac = self.model._point_kinematics(qf, self._frame_ids, self._offsets)

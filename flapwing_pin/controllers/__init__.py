@@ -1,0 +1,19 @@
+"""Controllers of the thesis's Chapter 3, behind one interface (:class:`Controller`)."""
+
+from .adaptive_dissipative import UPDATE_FORMS, AdaptiveDissipative
+from .adaptive_inversion import AdaptiveInversion
+from .approximate_inversion import SWITCHING_MODES, ApproximateInversion
+from .base import ControlOutput, Controller, Reference
+from .computed_torque import ComputedTorque
+
+__all__ = [
+    "SWITCHING_MODES",
+    "UPDATE_FORMS",
+    "AdaptiveDissipative",
+    "AdaptiveInversion",
+    "ApproximateInversion",
+    "ComputedTorque",
+    "ControlOutput",
+    "Controller",
+    "Reference",
+]

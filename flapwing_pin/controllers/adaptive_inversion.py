@@ -1,0 +1,69 @@
+"""Adaptive dynamic inversion, docs/controllers.md eq. C3.
+
+``τ = M ν + h``,  ``ν = q̈_d − G0 q̃ − G1 q̃̇ − M⁻¹ Y Ω̂``,  ``dΩ̂/dt = γ⁻¹ Yᵀ M⁻¹ q̃̇``.
+Closed loop ``q̃̈ + G1 q̃̇ + G0 q̃ = M⁻¹ Y Ω̃``; with
+``V = ½ q̃̇ᵀq̃̇ + ½ γ Ω̃ᵀΩ̃ + ½ q̃ᵀG0 q̃``, ``V̇ = −q̃̇ᵀ G1 q̃̇ ≤ 0``: q̃̇ → 0, q̃ and Ω̃ bounded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validate import as_spd_matrix
+from ..aero.quasi_steady import QuasiSteadyAero
+from ..errors import FlapwingValueError
+from .base import ControlOutput, Controller, Reference, errors
+
+
+class AdaptiveInversion(Controller):
+    """Adaptive dynamic inversion with learning gain γ (> 0).
+
+    Parameters
+    ----------
+    model
+        Rigid-body model (``M``, ``h``).
+    aero
+        Aerodynamic model whose regressor ``Y`` the law uses; Ω̂ follows ``aero.layout``.
+    G0, G1
+        SPD gains.
+    gamma
+        Learning gain γ; the update rate scales as 1/γ.
+    """
+
+    adaptive = True
+
+    def __init__(self, model, aero: QuasiSteadyAero, G0, G1, gamma: float):
+        super().__init__(model)
+        if aero.model.nv != self.n:
+            raise FlapwingValueError(f"aero model has nv={aero.model.nv}, controller n={self.n}")
+        self.aero = aero
+        self.G0 = as_spd_matrix(G0, self.n, "G0")
+        self.G1 = as_spd_matrix(G1, self.n, "G1")
+        if not (np.isfinite(gamma) and gamma > 0.0):
+            raise FlapwingValueError(f"learning gain gamma must be > 0, got {gamma}")
+        self.gamma = float(gamma)
+
+    @property
+    def n_params(self):
+        """P = 2 N K."""
+        return self.aero.layout.size
+
+    def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None):
+        """Eq. C3."""
+        e, ed = errors(q, v, ref)
+        M, h = self.model.dynamics_terms(q, v)
+        Y = self.aero.regressor(self.aero.kinematics(q, v, t, check=False))
+        minv_ed = np.linalg.solve(M, ed)
+        tau = M @ (ref.a - self.G0 @ e - self.G1 @ ed) - Y @ omega_hat + h
+        rate = (Y.T @ minv_ed) / self.gamma
+        lyap = 0.5 * ed @ ed + 0.5 * e @ self.G0 @ e
+        if omega_true is not None:
+            err = omega_true - omega_hat
+            lyap += 0.5 * self.gamma * err @ err
+        return ControlOutput(tau=tau, omega_rate=rate, lyapunov=float(lyap),
+                             extras={"Y_omega_hat": Y @ omega_hat})
+
+    def settings(self):
+        """Gains."""
+        return {"law": "adaptive_inversion", "G0": self.G0.tolist(), "G1": self.G1.tolist(),
+                "gamma": self.gamma}

@@ -1,0 +1,112 @@
+"""The interface every controller implements (docs/controllers.md).
+
+A controller maps time, state ``(q, q̇)``, the desired trajectory ``(q_d, q̇_d, q̈_d)`` and, for
+adaptive laws, the current estimate Ω̂ to the actuator torques τ and the update ``dΩ̂/dt``. It
+also evaluates its Lyapunov function so a simulation can log it.
+
+Sign convention (docs/model.md, eq. M1): ``M q̈ + h = B τ + Q_a`` with ``h = C q̇ + g``, the
+thesis's ``−n``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import as_vector
+from ..errors import FlapwingTypeError, FlapwingValueError
+from ..model import RobotModel
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Desired joint trajectory at one instant: ``q_d``, ``q̇_d``, ``q̈_d``."""
+
+    q: np.ndarray  # [rad]
+    v: np.ndarray  # [rad/s]
+    a: np.ndarray  # [rad/s²]
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """What a controller returns at one instant."""
+
+    tau: np.ndarray  # actuator torques [N m]
+    omega_rate: np.ndarray  # dΩ̂/dt (empty for non-adaptive controllers)
+    lyapunov: float = float("nan")  # the controller's Lyapunov function (nan if unavailable)
+    extras: dict = field(default_factory=dict)  # law-specific signals (e.g. switching term u)
+
+
+class Controller(ABC):
+    """Base class of all controllers.
+
+    Parameters
+    ----------
+    model
+        The rigid-body model the law uses (exact or predicted), a fixed-base
+        :class:`~flapwing_pin.model.RobotModel`: every coordinate is actuated.
+    """
+
+    #: Whether the law estimates Ω online.
+    adaptive = False
+
+    def __init__(self, model: RobotModel):
+        if not isinstance(model, RobotModel):
+            raise FlapwingTypeError(f"model must be a RobotModel, got {type(model).__name__}")
+        if model.floating:
+            raise FlapwingValueError(
+                f"{self.__class__.__name__} needs a fixed-base model (all coordinates actuated); "
+                f"load {model.name!r} with fixed_base=True, or use the floating-base controller"
+            )
+        self.model = model
+        self.n = model.nv
+
+    @property
+    def n_params(self) -> int:
+        """Length of Ω̂ (0 for non-adaptive laws)."""
+        return 0
+
+    @abstractmethod
+    def control(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference,
+                omega_hat: np.ndarray | None = None,
+                omega_true: np.ndarray | None = None) -> ControlOutput:
+        """Torques, estimate update and Lyapunov value at one instant.
+
+        ``omega_true``, when the plant's coefficients are known (simulations), completes the
+        parameter-error term of adaptive Lyapunov functions; without it that term is left out.
+        """
+
+    def compute(self, t: float, q, v, ref: Reference, omega_hat=None,
+                omega_true=None) -> ControlOutput:
+        """:meth:`control` with every input checked (for use outside a simulation loop).
+
+        :meth:`control` itself does not check its inputs: the simulation validates the
+        initial state once and watches every step for divergence.
+        """
+        q, v = self.model.check_q(q), self.model.check_v(v)
+        ref = self.check_reference(ref)
+        if self.adaptive:
+            omega_hat = self.check_estimate(omega_hat)
+            if omega_true is not None:
+                omega_true = self.check_estimate(omega_true)
+        return self.control(float(t), q, v, ref, omega_hat, omega_true)
+
+    def check_reference(self, ref: Reference) -> Reference:
+        """``ref`` with each entry a finite vector of length n."""
+        return Reference(as_vector(ref.q, self.n, "q_d"), as_vector(ref.v, self.n, "qdot_d"),
+                         as_vector(ref.a, self.n, "qddot_d"))
+
+    def check_estimate(self, omega_hat) -> np.ndarray:
+        """``omega_hat`` as a finite vector of length :attr:`n_params`."""
+        return as_vector(omega_hat, self.n_params, "omega_hat")
+
+    def settings(self) -> dict:
+        """The law's gains and options, JSON-serialisable, for result files."""
+        return {"law": self.__class__.__name__}
+
+
+def errors(q, v, ref: Reference):
+    """Tracking errors ``q̃ = q − q_d`` and ``q̃̇ = q̇ − q̇_d``."""
+    return q - ref.q, v - ref.v

@@ -1,0 +1,309 @@
+"""The fixed-step closed-loop simulation (docs/simulation.md).
+
+State ``x = (q, q̇, Ω̂)``. The plant and the controller are kept apart: the controller sees
+only ``(t, q, q̇)``, the reference and its own estimate; the plant turns the torques into
+accelerations with its own (true) rigid-body and aerodynamic models.
+
+With ``control_dt`` unset the controller is evaluated at every integrator stage (a continuous
+control law, as in the thesis's Simulink runs). With ``control_dt`` set it runs at that rate
+and its torque and estimate rate are held (zero-order hold) in between.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..controllers.base import Controller
+from ..errors import FlapwingValueError
+from .integrators import get_integrator
+from .plant import Plant
+from .result import SimulationResult, run_info
+from .trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Time stepping, logging and divergence checks."""
+
+    duration: float = 10.0  # [s]
+    dt: float = 2e-5  # [s] integration step
+    integrator: str = "rk4"
+    control_dt: float | None = None  # [s] controller period (zero-order hold); None: every stage
+    log_dt: float = 1e-3  # [s] logging period (rounded to a whole number of steps)
+    velocity_bound: float = 200.0  # [rad/s] |q̇| above this counts as divergence
+    stop_at_joint_limits: bool = True  # leaving the URDF joint limits counts as divergence
+
+    def __post_init__(self):
+        for name in ("duration", "dt", "log_dt", "velocity_bound"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise FlapwingValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if self.control_dt is not None and not (
+            math.isfinite(self.control_dt) and self.control_dt >= self.dt
+        ):
+            raise FlapwingValueError(
+                f"control_dt must be >= dt = {self.dt} s, got {self.control_dt!r}"
+            )
+        get_integrator(self.integrator)
+
+    @property
+    def steps(self) -> int:
+        """Number of integration steps."""
+        return int(round(self.duration / self.dt))
+
+    @property
+    def log_every(self) -> int:
+        """Steps between logged samples."""
+        return max(1, int(round(self.log_dt / self.dt)))
+
+    @property
+    def hold_steps(self) -> int:
+        """Steps between controller updates (1 when the law runs at every stage)."""
+        return 1 if self.control_dt is None else max(1, int(round(self.control_dt / self.dt)))
+
+
+class Simulation:
+    """A closed loop: plant, controller, desired trajectory and initial state.
+
+    Parameters
+    ----------
+    plant
+        The true system.
+    controller
+        Any :class:`~flapwing_pin.controllers.Controller` acting on the plant's joints.
+    trajectory
+        Desired joint trajectory.
+    settings
+        :class:`SimulationSettings`.
+    q0, v0
+        Initial state (default: the model's neutral pose at rest).
+    omega0
+        Initial estimate Ω̂(0) for adaptive controllers.
+    omega_true
+        The plant's true Ω when it has one (hat-basis truth): completes the logged Lyapunov
+        function and the parameter errors.
+    """
+
+    def __init__(self, plant: Plant, controller: Controller, trajectory: Trajectory,
+                 settings: SimulationSettings | None = None, q0=None, v0=None, omega0=None,
+                 omega_true=None):
+        self.plant = plant
+        self.controller = controller
+        self.trajectory = trajectory
+        self.settings = settings or SimulationSettings()
+        model = plant.model
+        self.model = model
+        if controller.n != model.n_joints or model.floating:
+            raise FlapwingValueError(
+                f"controller acts on {controller.n} coordinates, the plant has "
+                f"{model.n_joints} actuated joints on a {'floating' if model.floating else 'fixed'}"
+                " base; fixed-base plants only"
+            )
+        if trajectory.n != model.n_joints:
+            raise FlapwingValueError(
+                f"trajectory has {trajectory.n} joints, the plant {model.n_joints}"
+            )
+        self.q0 = model.check_q(model.neutral() if q0 is None else q0, "q0")
+        self.v0 = model.check_v(np.zeros(model.nv) if v0 is None else v0, "v0")
+        p = controller.n_params
+        self.omega0 = controller.check_estimate(np.zeros(p) if omega0 is None else omega0)
+        self.omega_true = None if omega_true is None else controller.check_estimate(omega_true)
+        self._nq, self._nv, self._np = model.nq, model.nv, p
+        self.q_slice = slice(0, model.nq)
+        self.v_slice = slice(model.nq, model.nq + model.nv)
+        self.integrator_cache = {}
+        self._held = None
+        self._step_q = self.q0
+
+    # -- the closed-loop vector field ----------------------------------------------------
+
+    def _split(self, x):
+        nq, nv = self._nq, self._nv
+        return x[:nq], x[nq : nq + nv], x[nq + nv :]
+
+    def _evaluate(self, t, x, record=False):
+        q, v, omega_hat = self._split(x)
+        ref = self.trajectory(t)
+        if self._held is not None:
+            out = self._held
+        else:
+            out = self.controller.control(t, q, v, ref, omega_hat,
+                                          self.omega_true if record else None)
+        step = self.plant.step(t, q, v, out.tau)
+        dx = np.concatenate([self.model.configuration_rate(q, v), step.acceleration,
+                             out.omega_rate])
+        if record:
+            return dx, (ref, out, step)
+        return dx
+
+    # -- the interface integration schemes use ------------------------------------------
+
+    def f(self, t, x):
+        """``ẋ = f(t, x)`` of the closed loop."""
+        return self._evaluate(t, x)
+
+    def velocity_jacobian(self, t, x, fx):
+        """``∂q̈/∂q̇`` of the closed loop by forward differences (for implicit schemes)."""
+        v_sl = self.v_slice
+        v = x[v_sl]
+        jac = np.empty((v.size, v.size))
+        for j in range(v.size):
+            h = 1e-6 * max(1.0, abs(v[j]))
+            xp = x.copy()
+            xp[v_sl.start + j] += h
+            jac[:, j] = (self._evaluate(t, xp)[v_sl] - fx[v_sl]) / h
+        return jac
+
+    def configuration_rate_of(self, v):
+        """``∂q̇/∂q̇ · v`` at the current step's configuration (``q̇`` is linear in ``v``)."""
+        return self.model.configuration_rate(self._step_q, v)
+
+    # -- logging -------------------------------------------------------------------------
+
+    def _new_log(self, rows):
+        n = self.model.n_joints
+        aero = self.plant.aero
+        cols = {
+            "t": (), "q": (self._nq,), "v": (self._nv,), "q_d": (n,), "v_d": (n,),
+            "tau": (n,), "tau_cmd": (n,), "lyapunov": (),
+        }
+        if self._np:
+            cols["omega_hat"] = (self._np,)
+        if aero is not None:
+            ns = aero.n_sections
+            cols.update({"alpha": (ns,), "beta": (ns,), "lift": (ns,), "drag": (ns,),
+                         "speed": (ns,), "total_lift": (), "total_drag": ()})
+            if self._np and self._layout_matches():
+                cols.update({"lift_hat": (ns,), "drag_hat": (ns,)})
+        return {k: np.full((rows,) + shape, np.nan) for k, shape in cols.items()}
+
+    def _layout_matches(self):
+        aero = getattr(self.controller, "aero", None)
+        return (aero is not None and self.plant.aero is not None
+                and aero.layout.section_names == self.plant.aero.layout.section_names)
+
+    def _record(self, logs, row, t, x, info):
+        ref, out, step = info
+        q, v, omega_hat = self._split(x)
+        logs["t"][row] = t
+        logs["q"][row], logs["v"][row] = q, v
+        logs["q_d"][row], logs["v_d"][row] = ref.q, ref.v
+        logs["tau"][row], logs["tau_cmd"][row] = step.tau, out.tau
+        logs["lyapunov"][row] = out.lyapunov
+        if self._np:
+            logs["omega_hat"][row] = omega_hat
+        if step.state is not None:
+            logs["alpha"][row], logs["beta"][row] = step.state.alpha, step.state.beta
+            logs["lift"][row], logs["drag"][row] = step.forces.lift, step.forces.drag
+            logs["speed"][row] = step.state.speed
+            logs["total_lift"][row] = step.forces.total_lift
+            logs["total_drag"][row] = step.forces.total_drag
+            if "lift_hat" in logs:
+                layout = self.controller.aero.layout
+                cl_hat, cd_hat = layout.split(omega_hat)
+                phi = layout.basis(step.state.alpha)
+                logs["lift_hat"][row] = step.state.pressure_area * np.sum(phi * cl_hat, axis=1)
+                logs["drag_hat"][row] = step.state.pressure_area * np.sum(phi * cd_hat, axis=1)
+
+    # -- the loop ------------------------------------------------------------------------
+
+    def _divergence(self, x) -> str:
+        q, v, omega_hat = self._split(x)
+        if not np.all(np.isfinite(x)):
+            return "the state became NaN or infinite"
+        speed = np.abs(v).max()
+        if speed > self.settings.velocity_bound:
+            return f"|q̇| = {speed:.4g} rad/s exceeded the velocity bound {self.settings.velocity_bound}"
+        if self.settings.stop_at_joint_limits:
+            joints = q[self._nq - self.model.n_joints :]
+            low = joints < self.model.lower_limits - 1e-9
+            high = joints > self.model.upper_limits + 1e-9
+            if low.any() or high.any():
+                j = int(np.flatnonzero(low | high)[0])
+                return (f"joint {self.model.joint_names[j]} = {math.degrees(joints[j]):.4g} deg "
+                        f"left its limits [{math.degrees(self.model.lower_limits[j]):.4g}, "
+                        f"{math.degrees(self.model.upper_limits[j]):.4g}] deg")
+        return ""
+
+    def run(self, progress=None) -> SimulationResult:
+        """Integrate to the end (or to divergence) and return the result.
+
+        ``progress``, if given, is called as ``progress(done_fraction)`` about 100 times.
+        """
+        s = self.settings
+        scheme = get_integrator(s.integrator)
+        steps, every, hold = s.steps, s.log_every, s.hold_steps
+        logs = self._new_log(steps // every + 1)
+        x = np.concatenate([self.q0, self.v0, self.omega0])
+        row, status, message = 0, "ok", ""
+        self.integrator_cache = {}
+        report_every = max(1, steps // 100)
+        start = time.perf_counter()
+        t = 0.0
+        try:
+            for k in range(steps + 1):
+                t = k * s.dt
+                if s.control_dt is not None and k % hold == 0:
+                    self._held = None
+                    q, v, omega_hat = self._split(x)
+                    self._held = self.controller.control(t, q, v, self.trajectory(t), omega_hat,
+                                                         self.omega_true)
+                k1, info = self._evaluate(t, x, record=True)
+                if k % every == 0:
+                    self._record(logs, row, t, x, info)
+                    row += 1
+                if k == steps:
+                    break
+                self._step_q = x[: self._nq]
+                x_new = scheme.step(self, t, x, s.dt, k1)
+                x_new[: self._nq] = self.model.normalize(x_new[: self._nq])
+                why = self._divergence(x_new)
+                if why:
+                    status, message = "diverged", f"diverged at t = {t + s.dt:.6g} s: {why}"
+                    log.warning(message)
+                    break
+                x = x_new
+                if progress is not None and k % report_every == 0:
+                    progress(k / steps)
+        except KeyboardInterrupt:
+            status, message = "interrupted", f"interrupted at t = {t:.6g} s"
+        finally:
+            self._held = None
+        wall = time.perf_counter() - start
+        if progress is not None and status == "ok":
+            progress(1.0)
+        series = {k: v[:row] for k, v in logs.items()}
+        return SimulationResult(series=series, config=self.describe(), status=status,
+                                message=message, wall_time_s=wall, info=run_info())
+
+    def describe(self) -> dict:
+        """The full configuration as a JSON-serialisable dict."""
+        plant = self.plant
+        aero = plant.aero
+        return {
+            "prototype": plant.model.name,
+            "settings": asdict(self.settings),
+            "controller": self.controller.settings(),
+            "trajectory": self.trajectory.settings(),
+            "plant": {
+                "aero": None if aero is None else {
+                    "sections": [s.name for s in aero.sections],
+                    "areas": aero.areas.tolist(),
+                    "rho": aero.rho,
+                    "wind": repr(aero.wind),
+                    "coefficients": type(plant.coefficients).__name__,
+                },
+                "torque_limit": None if plant.torque_limit is None else plant.torque_limit.tolist(),
+            },
+            "q0": self.q0.tolist(),
+            "v0": self.v0.tolist(),
+            "omega0": self.omega0.tolist(),
+            "omega_true": None if self.omega_true is None else self.omega_true.tolist(),
+        }
