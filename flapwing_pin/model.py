@@ -90,8 +90,10 @@ def _coupling(urdf: yourdfpy.URDF, full_names, independent) -> JointCoupling:
                 f"joint {name!r} mimics {primary!r}, which is not an independent joint "
                 f"(expected one of {list(independent)})"
             )
-        matrix[row, independent.index(primary)] = joint.mimic.multiplier or 1.0
-        offset[row] = joint.mimic.offset or 0.0
+        matrix[row, independent.index(primary)] = (
+            1.0 if joint.mimic.multiplier is None else joint.mimic.multiplier
+        )
+        offset[row] = 0.0 if joint.mimic.offset is None else joint.mimic.offset
     return JointCoupling(tuple(full_names), tuple(independent), matrix, offset)
 
 

@@ -282,6 +282,42 @@ class PrototypeSpec:
         )
         return dataclasses.replace(self, chains=chains)
 
+    def scaled(self, mass=1.0, length=1.0, com=1.0, inertia=1.0) -> PrototypeSpec:
+        """A perturbed copy, e.g. the predicted model of an approximate-inversion controller.
+
+        Each factor is a number (every link) or a mapping link name → factor (others 1).
+        ``mass`` scales masses and, with them, inertias; ``length`` scales ``d``, ``a`` and
+        the COM offsets, and inertias by its square; ``com`` and ``inertia`` scale COM offsets
+        and inertias further. Section geometry (aerodynamic centres, areas) is unchanged.
+        """
+
+        def factor(value, name, link):
+            if isinstance(value, dict):
+                unknown = set(value) - {x.name for x in self.links}
+                if unknown:
+                    raise FlapwingValueError(f"{name} factors name unknown links {sorted(unknown)}")
+                value = value.get(link, 1.0)
+            value = float(value)
+            if not (math.isfinite(value) and value > 0.0):
+                raise FlapwingValueError(f"{name} factor must be > 0, got {value}")
+            return value
+
+        def scale(link):
+            fm, fl = factor(mass, "mass", link.name), factor(length, "length", link.name)
+            fc, fi = factor(com, "com", link.name), factor(inertia, "inertia", link.name)
+            return dataclasses.replace(
+                link,
+                mass=link.mass * fm,
+                d=link.d * fl,
+                a=link.a * fl,
+                com=tuple(c * fl * fc for c in link.com),
+                inertia=tuple(tuple(x * fm * fl**2 * fi for x in row) for row in link.inertia),
+            )
+
+        chains = tuple(dataclasses.replace(c, links=tuple(scale(x) for x in c.links))
+                       for c in self.chains)
+        return dataclasses.replace(self, chains=chains)
+
     def with_areas(self, areas) -> PrototypeSpec:
         """A copy with new section areas, from a mapping name → area or a sequence in order."""
         if isinstance(areas, dict):

@@ -101,12 +101,12 @@ def _link_visuals(spec: PrototypeSpec, link) -> list:
         _cylinder(f"{link.name}_axis", _pose(), 2.0 * LINK_RADIUS, 6.0 * LINK_RADIUS,
                   _material("joint", _JOINT_COLOR))
     ]
-    if link.d > 0.0:
+    if link.d != 0.0:
         visuals.append(
             _cylinder(f"{link.name}_d", _pose(translation=(0, 0, link.d / 2)), LINK_RADIUS,
                       abs(link.d), mat_link)
         )
-    if link.a > 0.0:
+    if link.a != 0.0:
         visuals.append(
             _cylinder(f"{link.name}_a", _pose(_ry(math.pi / 2), (link.a / 2, 0, link.d)),
                       LINK_RADIUS, abs(link.a), mat_link)

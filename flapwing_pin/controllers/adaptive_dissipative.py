@@ -16,7 +16,7 @@ import numpy as np
 from .._validate import as_spd_matrix, check_choice
 from ..aero.quasi_steady import QuasiSteadyAero
 from ..errors import FlapwingValueError
-from .base import ControlOutput, Controller, Reference, errors
+from .base import ControlOutput, Controller, Reference, errors, estimate_mask
 
 UPDATE_FORMS = ("inverse", "thesis_table")
 
@@ -36,12 +36,14 @@ class AdaptiveDissipative(Controller):
         SPD P × P adaptation weight G_Ω (scalar: multiple of the identity).
     update
         ``"inverse"`` (derivation, default): ``G_Ω⁻¹ Yᵀ σ``; ``"thesis_table"``: ``G_Ω Yᵀ σ``.
+    estimated
+        Boolean mask over Ω of the entries the law adapts (default: all).
     """
 
     adaptive = True
 
     def __init__(self, model, aero: QuasiSteadyAero, Lambda, GD, GOmega,
-                 update: str = "inverse"):
+                 update: str = "inverse", estimated=None):
         super().__init__(model)
         if aero.model.nv != self.n:
             raise FlapwingValueError(f"aero model has nv={aero.model.nv}, controller n={self.n}")
@@ -51,6 +53,7 @@ class AdaptiveDissipative(Controller):
         self.GOmega = as_spd_matrix(GOmega, aero.layout.size, "GOmega")
         self.update = check_choice(update, UPDATE_FORMS, "update form")
         self._adapt = (np.linalg.inv(self.GOmega) if update == "inverse" else self.GOmega)
+        self.estimated = estimate_mask(estimated, aero.layout.size)
 
     @property
     def n_params(self):
@@ -66,7 +69,7 @@ class AdaptiveDissipative(Controller):
         M, C, g = self.model.control_terms(q, v)
         Y = self.aero.regressor(self.aero.kinematics(q, v, t, check=False))
         tau = M @ a_r + C @ v_r + g - self.GD @ sigma - Y @ omega_hat
-        rate = self._adapt @ (Y.T @ sigma)
+        rate = np.where(self.estimated, self._adapt @ (Y.T @ sigma), 0.0)
         lyap = 0.5 * sigma @ M @ sigma
         if omega_true is not None:
             err = omega_true - omega_hat
@@ -80,4 +83,5 @@ class AdaptiveDissipative(Controller):
         g_omega = (diag.tolist() if np.allclose(self.GOmega, np.diag(diag))
                    else self.GOmega.tolist())
         return {"law": "adaptive_dissipative", "Lambda": self.Lambda.tolist(),
-                "GD": self.GD.tolist(), "GOmega": g_omega, "update": self.update}
+                "GD": self.GD.tolist(), "GOmega": g_omega, "update": self.update,
+                "estimated": int(self.estimated.sum())}

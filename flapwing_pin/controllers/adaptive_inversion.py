@@ -12,7 +12,7 @@ import numpy as np
 from .._validate import as_spd_matrix
 from ..aero.quasi_steady import QuasiSteadyAero
 from ..errors import FlapwingValueError
-from .base import ControlOutput, Controller, Reference, errors
+from .base import ControlOutput, Controller, Reference, errors, estimate_mask
 
 
 class AdaptiveInversion(Controller):
@@ -28,11 +28,14 @@ class AdaptiveInversion(Controller):
         SPD gains.
     gamma
         Learning gain γ; the update rate scales as 1/γ.
+    estimated
+        Boolean mask over Ω of the entries the law adapts (default: all); the others keep
+        their initial value (e.g. lift only, as the thesis's first experiment).
     """
 
     adaptive = True
 
-    def __init__(self, model, aero: QuasiSteadyAero, G0, G1, gamma: float):
+    def __init__(self, model, aero: QuasiSteadyAero, G0, G1, gamma: float, estimated=None):
         super().__init__(model)
         if aero.model.nv != self.n:
             raise FlapwingValueError(f"aero model has nv={aero.model.nv}, controller n={self.n}")
@@ -42,6 +45,7 @@ class AdaptiveInversion(Controller):
         if not (np.isfinite(gamma) and gamma > 0.0):
             raise FlapwingValueError(f"learning gain gamma must be > 0, got {gamma}")
         self.gamma = float(gamma)
+        self.estimated = estimate_mask(estimated, aero.layout.size)
 
     @property
     def n_params(self):
@@ -55,7 +59,7 @@ class AdaptiveInversion(Controller):
         Y = self.aero.regressor(self.aero.kinematics(q, v, t, check=False))
         minv_ed = np.linalg.solve(M, ed)
         tau = M @ (ref.a - self.G0 @ e - self.G1 @ ed) - Y @ omega_hat + h
-        rate = (Y.T @ minv_ed) / self.gamma
+        rate = np.where(self.estimated, Y.T @ minv_ed, 0.0) / self.gamma
         lyap = 0.5 * ed @ ed + 0.5 * e @ self.G0 @ e
         if omega_true is not None:
             err = omega_true - omega_hat
@@ -66,4 +70,4 @@ class AdaptiveInversion(Controller):
     def settings(self):
         """Gains."""
         return {"law": "adaptive_inversion", "G0": self.G0.tolist(), "G1": self.G1.tolist(),
-                "gamma": self.gamma}
+                "gamma": self.gamma, "estimated": int(self.estimated.sum())}

@@ -110,3 +110,13 @@ class Controller(ABC):
 def errors(q, v, ref: Reference):
     """Tracking errors ``q̃ = q − q_d`` and ``q̃̇ = q̇ − q̇_d``."""
     return q - ref.q, v - ref.v
+
+
+def estimate_mask(estimated, size: int) -> np.ndarray:
+    """A boolean mask of length ``size`` (``None``: all True)."""
+    if estimated is None:
+        return np.ones(size, dtype=bool)
+    mask = np.asarray(estimated, dtype=bool)
+    if mask.shape != (size,):
+        raise FlapwingValueError(f"estimated mask must have shape ({size},), got {mask.shape}")
+    return mask

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .._validate import as_vector
 from ..controllers.base import Controller
 from ..errors import FlapwingValueError
 from .integrators import get_integrator
@@ -114,13 +115,20 @@ class Simulation:
         self.v0 = model.check_v(np.zeros(model.nv) if v0 is None else v0, "v0")
         p = controller.n_params
         self.omega0 = controller.check_estimate(np.zeros(p) if omega0 is None else omega0)
-        self.omega_true = None if omega_true is None else controller.check_estimate(omega_true)
+        self.omega_true = None
+        if omega_true is not None:
+            size = plant.aero.layout.size if plant.aero is not None else 0
+            self.omega_true = as_vector(omega_true, size, "omega_true")
+        # The true Ω completes an adaptive law's Lyapunov function when the layouts agree.
+        self._lyapunov_omega = (self.omega_true if controller.adaptive and self.omega_true
+                                is not None and self.omega_true.size == p else None)
         self._nq, self._nv, self._np = model.nq, model.nv, p
         self.q_slice = slice(0, model.nq)
         self.v_slice = slice(model.nq, model.nq + model.nv)
         self.integrator_cache = {}
         self._held = None
         self._step_q = self.q0
+        self.experiment = None
 
     # -- the closed-loop vector field ----------------------------------------------------
 
@@ -135,7 +143,7 @@ class Simulation:
             out = self._held
         else:
             out = self.controller.control(t, q, v, ref, omega_hat,
-                                          self.omega_true if record else None)
+                                          self._lyapunov_omega if record else None)
         step = self.plant.step(t, q, v, out.tau)
         dx = np.concatenate([self.model.configuration_rate(q, v), step.acceleration,
                              out.omega_rate])
@@ -254,7 +262,7 @@ class Simulation:
                     self._held = None
                     q, v, omega_hat = self._split(x)
                     self._held = self.controller.control(t, q, v, self.trajectory(t), omega_hat,
-                                                         self.omega_true)
+                                                         self._lyapunov_omega)
                 k1, info = self._evaluate(t, x, record=True)
                 if k % every == 0:
                     self._record(logs, row, t, x, info)
@@ -288,6 +296,7 @@ class Simulation:
         plant = self.plant
         aero = plant.aero
         return {
+            "experiment": getattr(self, "experiment", None),
             "prototype": plant.model.name,
             "settings": asdict(self.settings),
             "controller": self.controller.settings(),

@@ -1,0 +1,239 @@
+"""Experiments as data files: ``flapwing_pin/experiments/<name>.toml`` → a :class:`Simulation`.
+
+An experiment file has the tables ``[simulation]``, ``[trajectory]``, ``[aero]``,
+``[controller]`` and optionally ``[predicted]`` (the perturbed model of approximate
+inversion) and ``[plant]`` (torque limits). Any value can be overridden with
+``section.key=value`` strings (TOML syntax for the value), as ``flapwing run --set`` does.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .._validate import check_choice
+from ..aero.basis import HatBasis
+from ..aero.coefficients import (
+    THESIS_OMEGA_DRAG,
+    THESIS_OMEGA_LIFT,
+    BasisCoefficients,
+    CallableCoefficients,
+    OmegaLayout,
+    stall_coefficients,
+)
+from ..aero.quasi_steady import QuasiSteadyAero
+from ..controllers import (
+    AdaptiveDissipative,
+    AdaptiveInversion,
+    ApproximateInversion,
+    ComputedTorque,
+)
+from ..errors import FlapwingValueError, ModelFileError
+from ..model import load_prototype
+from ..spec import load_spec
+from .plant import Plant
+from .simulator import Simulation, SimulationSettings
+from .trajectory import SinusoidTrajectory, thesis_flapping
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
+LAWS = ("computed_torque", "approximate_inversion", "adaptive_inversion",
+        "adaptive_dissipative")
+TRUTHS = ("thesis", "zero", "stall")
+
+
+def list_experiments() -> list[dict]:
+    """Name, title and thesis reference of every packaged experiment."""
+    out = []
+    for path in sorted(EXPERIMENT_DIR.glob("*.toml")):
+        cfg = load_experiment(path)
+        out.append({"name": cfg["name"], "title": cfg.get("title", ""),
+                    "thesis": cfg.get("thesis", ""), "path": str(path)})
+    return out
+
+
+def load_experiment(name_or_path, overrides=()) -> dict:
+    """The configuration of an experiment with ``overrides`` applied.
+
+    Raises
+    ------
+    FlapwingValueError
+        Unknown experiment name or malformed override.
+    ModelFileError
+        A file that cannot be parsed.
+    """
+    path = Path(name_or_path)
+    if not path.is_file():
+        path = EXPERIMENT_DIR / f"{name_or_path}.toml"
+    if not path.is_file():
+        names = sorted(p.stem for p in EXPERIMENT_DIR.glob("*.toml"))
+        raise FlapwingValueError(
+            f"unknown experiment {str(name_or_path)!r}; expected one of {names} or a .toml path"
+        )
+    try:
+        with open(path, "rb") as fh:
+            cfg = tomllib.load(fh)
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise ModelFileError(f"cannot read experiment file {path}: {err}") from err
+    cfg.setdefault("name", path.stem)
+    for item in overrides:
+        apply_override(cfg, item)
+    return cfg
+
+
+def apply_override(cfg: dict, item: str) -> None:
+    """Set ``cfg[a][b] = value`` from ``"a.b=value"`` (value in TOML syntax, else a string)."""
+    if "=" not in item:
+        raise FlapwingValueError(f"override {item!r} must look like section.key=value")
+    key, raw = item.split("=", 1)
+    parts = [p for p in key.strip().split(".") if p]
+    if not parts:
+        raise FlapwingValueError(f"override {item!r} has an empty key")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    node = cfg
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise FlapwingValueError(f"override {item!r}: {part!r} is not a table")
+    node[parts[-1]] = value
+
+
+def _basis(aero_cfg: dict) -> HatBasis:
+    b = aero_cfg.get("basis", {})
+    return HatBasis.uniform(float(b.get("start_deg", -22.5)), float(b.get("stop_deg", 22.5)),
+                            float(b.get("step_deg", 5.625)), str(b.get("end_policy", "clamp")))
+
+
+def _truth(aero: QuasiSteadyAero, aero_cfg: dict):
+    """The plant's coefficient model and, when it is a hat expansion, its Ω."""
+    lift = check_choice(str(aero_cfg.get("lift", "thesis")), TRUTHS, "lift truth")
+    drag = check_choice(str(aero_cfg.get("drag", "thesis")), TRUTHS, "drag truth")
+    k = aero.basis.size
+    if "stall" in (lift, drag):
+        stall = stall_coefficients(**aero_cfg.get("stall", {}))
+        basis = aero.basis
+
+        def pick(kind, omega, stall_fn):
+            if kind == "stall":
+                return stall_fn
+            if kind == "zero":
+                return lambda a: np.zeros_like(np.asarray(a, dtype=float))
+            return lambda a: basis.evaluate(a, omega)
+
+        return CallableCoefficients(pick(lift, THESIS_OMEGA_LIFT, stall.lift),
+                                    pick(drag, THESIS_OMEGA_DRAG, stall.drag)), None
+    node_lift = np.asarray(THESIS_OMEGA_LIFT if lift == "thesis" else np.zeros(k))
+    node_drag = np.asarray(THESIS_OMEGA_DRAG if drag == "thesis" else np.zeros(k))
+    if node_lift.size != k:
+        raise FlapwingValueError(
+            f"the thesis's true coefficients have 9 nodes; this basis has {k}: use lift/drag "
+            "= 'stall' or the thesis basis"
+        )
+    layout = aero.layout
+    omega = layout.from_blocks(node_lift, node_drag)
+    return BasisCoefficients(layout, omega), omega
+
+
+def _estimate_mask(layout: OmegaLayout, kinds) -> np.ndarray:
+    mask = np.zeros(layout.size, dtype=bool)
+    for kind in kinds:
+        kind = check_choice(str(kind), ("D", "L"), "estimated kind")
+        for i in range(layout.n_sections):
+            mask[layout.block(i, kind)] = True
+    return mask
+
+
+def _trajectory(cfg: dict, model):
+    t = cfg.get("trajectory", {})
+    kind = str(t.get("kind", "thesis_flapping"))
+    omega = float(t["omega"]) if "omega" in t else 2 * math.pi * float(t.get("frequency_hz", 3))
+    if kind == "thesis_flapping":
+        names = list(model.joint_names)
+        flap = names.index(str(t.get("flap_joint", "theta2")))
+        lag = names.index(str(t.get("lag_joint", "theta3")))
+        return thesis_flapping(model.n_joints, math.radians(float(t.get("amplitude_deg", 15.0))),
+                               omega, flap, lag)
+    if kind == "sinusoid":
+        return SinusoidTrajectory(np.radians(t["offsets_deg"]), np.radians(t["amplitudes_deg"]),
+                                  np.radians(t["phases_deg"]), omega)
+    raise FlapwingValueError(f"unknown trajectory kind {kind!r}; expected thesis_flapping or "
+                             "sinusoid")
+
+
+def build_simulation(cfg: dict) -> Simulation:
+    """Plant, controller, trajectory and settings of an experiment configuration."""
+    cfg = copy.deepcopy(cfg)
+    spec = load_spec(cfg.get("prototype", "daedalus"))
+    aero_cfg = cfg.get("aero", {})
+    if "areas" in aero_cfg:
+        spec = spec.with_areas(aero_cfg["areas"])
+    model = load_prototype(spec, fixed_base=True) if spec.base == "floating" else load_prototype(
+        spec)
+    wind = aero_cfg.get("wind", [0.0, -5.0, 0.0])
+    rho = float(aero_cfg.get("rho", 1.2))
+    basis = _basis(aero_cfg)
+    aero = QuasiSteadyAero(model, rho=rho, wind=wind, basis=basis)
+    truth, omega_true = _truth(aero, aero_cfg)
+    plant_cfg = cfg.get("plant", {})
+    plant = Plant(model, aero, truth, torque_limit=plant_cfg.get("torque_limit"))
+
+    c = cfg.get("controller", {})
+    law = check_choice(str(c.get("law", "adaptive_dissipative")), LAWS, "control law")
+    omega0 = None
+    if law == "computed_torque":
+        known = bool(c.get("aero_known", True))
+        controller = ComputedTorque(model, c.get("G0", 50.0), c.get("G1", 50.0),
+                                    aero if known else None, truth if known else None)
+    elif law == "approximate_inversion":
+        pred = cfg.get("predicted", {})
+        predicted = load_prototype(spec.scaled(mass=pred.get("mass", 1.0),
+                                               length=pred.get("length", 1.0),
+                                               com=pred.get("com", 1.0),
+                                               inertia=pred.get("inertia", 1.0)),
+                                   **({"fixed_base": True} if spec.base == "floating" else {}))
+        controller = ApproximateInversion(predicted, c.get("G0", 50.0), c.get("G1", 50.0),
+                                          k=float(c.get("k", 0.0)), Q=c.get("Q", 1.0),
+                                          mode=str(c.get("mode", "soft")),
+                                          epsilon=float(c.get("epsilon", 0.05)))
+    else:
+        mask = _estimate_mask(aero.layout, c.get("estimate", ["D", "L"]))
+        if law == "adaptive_inversion":
+            controller = AdaptiveInversion(model, aero, c.get("G0", 50.0), c.get("G1", 50.0),
+                                           float(c.get("gamma", 100.0)), estimated=mask)
+        else:
+            controller = AdaptiveDissipative(model, aero, c.get("Lambda", 1.0), c.get("GD", 1.0),
+                                             c.get("GOmega", 50.0),
+                                             update=str(c.get("update", "inverse")),
+                                             estimated=mask)
+        scale = float(c.get("initial_estimate_scale", 0.9))
+        base = omega_true if omega_true is not None else aero.layout.from_blocks(
+            THESIS_OMEGA_LIFT, THESIS_OMEGA_DRAG)
+        omega0 = np.where(mask, scale * base, 0.0)
+
+    s = cfg.get("simulation", {})
+    control_dt = s.get("control_dt")
+    settings = SimulationSettings(
+        duration=float(s.get("duration", 10.0)),
+        dt=float(s.get("dt", 2.5e-4)),
+        integrator=str(s.get("integrator", "ros2")),
+        control_dt=None if control_dt in (None, 0, 0.0) else float(control_dt),
+        log_dt=float(s.get("log_dt", 1e-3)),
+        velocity_bound=float(s.get("velocity_bound", 200.0)),
+        stop_at_joint_limits=bool(s.get("stop_at_joint_limits", True)),
+    )
+    q0 = np.radians(s["q0_deg"]) if "q0_deg" in s else None
+    sim = Simulation(plant, controller, _trajectory(cfg, model), settings, q0=q0,
+                     omega0=omega0, omega_true=omega_true)
+    sim.experiment = cfg
+    return sim
