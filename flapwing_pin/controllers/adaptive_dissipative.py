@@ -6,7 +6,9 @@ Closed loop ``M σ̇ + (C + G_D) σ = Y Ω̃``; with ``V = ½ σᵀMσ + ½ Ω̃
 ``V̇ = −σᵀ G_D σ`` (using ``Ṁ − 2C`` skew-symmetric): σ → 0, hence q̃, q̃̇ → 0.
 
 The thesis's Table 3.1 writes the update as ``G_Ω Yᵀ σ``; ``update="thesis_table"`` selects
-it (then V above is not a Lyapunov function unless G_Ω² = I·c; the report measures both).
+it. Both are ``dΩ̂/dt = Γ Yᵀ σ`` with adaptation gain ``Γ = G_Ω⁻¹`` or ``Γ = G_Ω``, and
+``V = ½ σᵀMσ + ½ Ω̃ᵀ Γ⁻¹ Ω̃`` is the Lyapunov function of either; only the learning speed differs
+(by a factor ``G_Ω²``: 2500 at the thesis's G_Ω = 50 I; docs/reproduction.md measures it).
 """
 
 from __future__ import annotations
@@ -52,7 +54,10 @@ class AdaptiveDissipative(Controller):
         self.GD = as_spd_matrix(GD, self.n, "GD")
         self.GOmega = as_spd_matrix(GOmega, aero.layout.size, "GOmega")
         self.update = check_choice(update, UPDATE_FORMS, "update form")
-        self._adapt = (np.linalg.inv(self.GOmega) if update == "inverse" else self.GOmega)
+        inverse = np.linalg.inv(self.GOmega)
+        # Γ (adaptation gain) and Γ⁻¹ (weight of Ω̃ in V) of the chosen form.
+        self._adapt, self._weight = ((inverse, self.GOmega) if update == "inverse"
+                                     else (self.GOmega, inverse))
         self.estimated = estimate_mask(estimated, aero.layout.size)
 
     @property
@@ -73,7 +78,7 @@ class AdaptiveDissipative(Controller):
         lyap = 0.5 * sigma @ M @ sigma
         if omega_true is not None:
             err = omega_true - omega_hat
-            lyap += 0.5 * err @ self.GOmega @ err
+            lyap += 0.5 * err @ self._weight @ err
         return ControlOutput(tau=tau, omega_rate=rate, lyapunov=float(lyap),
                              extras={"sigma": sigma, "Y_omega_hat": Y @ omega_hat})
 

@@ -298,6 +298,8 @@ class Simulation:
         return {
             "experiment": getattr(self, "experiment", None),
             "prototype": plant.model.name,
+            "joint_names": list(plant.model.joint_names),
+            "section_names": [] if aero is None else [s.name for s in aero.sections],
             "settings": asdict(self.settings),
             "controller": self.controller.settings(),
             "trajectory": self.trajectory.settings(),

@@ -1,0 +1,262 @@
+"""The ``flapwing`` command line.
+
+Verbs: ``list``, ``info``, ``run``, ``report``, ``demo``, ``view``, ``play``, ``export-html``.
+Every verb has ``--help``. Errors are printed as one line and give exit status 2; a run that
+diverges gives exit status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FlapwingError
+from .spec import PROTOTYPE_NAMES
+
+EXIT_DIVERGED = 1
+EXIT_ERROR = 2
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from err
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _summary_table(rows) -> str:
+    header = ("experiment", "status", "settling [s]", "final err (pos)", "peak |τ| [N m]",
+              "steady lift [N]", "wall [s]", "RTF")
+    lines = [header]
+    for name, m in rows:
+        settle = m.get("settling_time_s")
+        ratio = m.get("final_error_ratio", {}).get("position")
+        lift = m.get("steady_lift_N")
+        lines.append((
+            name, m["status"], "—" if settle is None else f"{settle:.3f}",
+            "—" if ratio is None else f"{100 * ratio:.3g} %",
+            " ".join(f"{x:.3g}" for x in m["peak_torque_Nm"]["all"]),
+            "—" if lift is None else f"{lift[0]:.3g} … {lift[1]:.3g}",
+            f"{m['wall_time_s']:.1f}",
+            "—" if m.get("real_time_factor") is None else f"{m['real_time_factor']:.2f}",
+        ))
+    widths = [max(len(str(r[i])) for r in lines) for i in range(len(header))]
+    out = []
+    for k, r in enumerate(lines):
+        out.append("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
+        if k == 0:
+            out.append("  ".join("-" * w for w in widths))
+    return "\n".join(out)
+
+
+# -- verbs ---------------------------------------------------------------------------------
+
+def cmd_list(args) -> int:
+    """Print the packaged experiments and prototypes."""
+    from .sim.experiment import list_experiments
+
+    print("experiments:")
+    for e in list_experiments():
+        print(f"  {e['name']:<6} {e['title']}  [{e['thesis']}]")
+    print("prototypes:")
+    for name in PROTOTYPE_NAMES:
+        print(f"  {name}")
+    return 0
+
+
+def cmd_info(args) -> int:
+    """Print joints, masses and the mass matrix of prototypes at a sample pose."""
+    from .model import load_prototype
+
+    names = args.prototypes or list(PROTOTYPE_NAMES)
+    np.set_printoptions(precision=5, suppress=False, linewidth=110)
+    for name in names:
+        model = load_prototype(name, fixed_base=args.fixed_base or None)
+        spec = model.spec
+        q = model.home()
+        if args.q is not None:
+            q[-model.n_joints:] = np.radians(args.q)
+        print(f"== {model!r}: {spec.description}")
+        print(f"   joints (independent): {', '.join(model.joint_names)}")
+        for link in spec.links:
+            kind = (f"mimic {link.mimic.multiplier:+g}·{link.mimic.joint}" if link.mimic
+                    else "actuated")
+            print(f"   {link.name:<12} joint {link.joint:<12} {kind:<18} mass {link.mass:.4g} kg")
+        if spec.body is not None:
+            print(f"   {spec.body.name:<12} (floating body)                  mass "
+                  f"{spec.body.mass:.4g} kg")
+        print(f"   total mass {spec.mass:.4g} kg; sections: "
+              + ", ".join(f"{s.name} ({s.area:g} m²)" for s in spec.sections))
+        print(f"   M(q) at q = {np.degrees(q[-model.n_joints:]).round(2).tolist()} deg:")
+        print(model.mass_matrix(q))
+        print()
+    return 0
+
+
+def cmd_run(args) -> int:
+    """Run one experiment and print its summary."""
+    from .runner import run_experiment
+
+    overrides = list(args.set or [])
+    if args.duration is not None:
+        overrides.append(f"simulation.duration={args.duration}")
+    if args.dt is not None:
+        overrides.append(f"simulation.dt={args.dt}")
+    if args.integrator is not None:
+        overrides.append(f'simulation.integrator="{args.integrator}"')
+    run = run_experiment(args.experiment, overrides, out_dir=args.out,
+                         progress=not args.quiet)
+    if args.html:
+        from .viewer import export_html
+
+        export_html(run.result, run.folder / "animation.html")
+    print(_summary_table([(run.name, run.metrics)]))
+    print(f"wrote {run.folder}/ (result.npz, result.json, metrics.json, "
+          f"{len(run.figures)} figures)")
+    if run.result.status != "ok":
+        print(f"error: {run.result.message}", file=sys.stderr)
+        return EXIT_DIVERGED
+    return 0
+
+
+def cmd_report(args) -> int:
+    """Run e1-e4 and the ruling variants; regenerate docs/reproduction.md and its figures."""
+    from .report import build_report
+
+    return build_report(out=Path(args.out), docs=Path(args.docs), duration=args.duration,
+                        quick=args.quick)
+
+
+def cmd_demo(args) -> int:
+    """Run e3 end to end: metrics, figures and a browsable HTML animation in ``--out``."""
+    from .runner import run_experiment
+
+    out = Path(args.out)
+    overrides = [] if args.duration is None else [f"simulation.duration={args.duration}"]
+    run = run_experiment("e3", overrides, out_dir=out / "e3")
+    print(_summary_table([(run.name, run.metrics)]))
+    try:
+        from .viewer import export_html
+    except ImportError:
+        export_html = None
+    if export_html is not None:
+        path = export_html(run.result, out / "e3" / "animation.html")
+        print(f"animation: {path} (open it in a browser)")
+    print(f"wrote {run.folder}/: result.npz, result.json, metrics.json and "
+          f"{len(run.figures)} figures")
+    return 0 if run.result.status == "ok" else EXIT_DIVERGED
+
+
+def cmd_view(args) -> int:
+    """Show a prototype in meshcat (server on 127.0.0.1)."""
+    from .viewer import view_main
+
+    return view_main(args.prototype, args.q, frames=args.frames, no_wait=args.no_wait)
+
+
+def cmd_play(args) -> int:
+    """Replay a saved result in meshcat."""
+    from .viewer import play_main
+
+    return play_main(args.result_dir, args.speed)
+
+
+def cmd_export_html(args) -> int:
+    """Write a self-contained HTML animation of a saved result."""
+    from .viewer import export_main
+
+    return export_main(args.result_dir, args.output, args.fps, args.speed)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``flapwing``."""
+    parser = argparse.ArgumentParser(
+        prog="flapwing",
+        description="Flapping-wing robots on Pinocchio: experiments, reports and viewer.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("list", help="list experiments and prototypes")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("info", help="joints, masses and M(q) of prototypes")
+    p.add_argument("prototypes", nargs="*",
+                   help=f"prototypes among {', '.join(PROTOTYPE_NAMES)} (default: all)")
+    p.add_argument("--q", type=float, nargs="+", help="joint angles [deg] (default: home)")
+    p.add_argument("--fixed-base", action="store_true", help="load Icarus on a fixed mount")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("run", help="run one experiment (e1 ... e6, or a .toml file)")
+    p.add_argument("experiment", help="experiment name or .toml path")
+    p.add_argument("--out", help="output folder (default: out/<experiment>)")
+    p.add_argument("--duration", type=_positive_float, help="simulated time [s]")
+    p.add_argument("--dt", type=_positive_float, help="integration step [s]")
+    p.add_argument("--integrator", help="rk4, rk38, heun, midpoint, euler or ros2")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a setting, e.g. controller.GOmega=100 (repeatable)")
+    p.add_argument("--html", action="store_true", help="also export animation.html")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("report", help="run e1-e4 and variants, regenerate docs/reproduction.md")
+    p.add_argument("--out", default="out/report", help="where runs go (default: %(default)s)")
+    p.add_argument("--docs", default="docs", help="docs folder (default: %(default)s)")
+    p.add_argument("--duration", type=_positive_float, default=None,
+                   help="override every run's duration [s] (default: the files' 10 s)")
+    p.add_argument("--quick", action="store_true", help="main runs only, no variants")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("demo", help="run e3 with figures, metrics and an HTML animation")
+    p.add_argument("--out", default="out", help="output folder (default: %(default)s)")
+    p.add_argument("--duration", type=_positive_float, help="simulated time [s]")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("view", help="show a prototype in meshcat (127.0.0.1 only)")
+    p.add_argument("prototype", help=f"one of {', '.join(PROTOTYPE_NAMES)}")
+    p.add_argument("--q", type=float, nargs="+", help="joint angles [deg]")
+    p.add_argument("--frames", action="store_true", help="show DH and aerodynamic-centre frames")
+    p.add_argument("--no-wait", action="store_true", help="exit after drawing (for scripts)")
+    p.set_defaults(func=cmd_view)
+
+    p = sub.add_parser("play", help="replay a saved result in meshcat")
+    p.add_argument("result_dir", help="folder with result.json and result.npz")
+    p.add_argument("--speed", type=_positive_float, default=1.0,
+                   help="playback speed (0.25 = four times slower; default: %(default)s)")
+    p.set_defaults(func=cmd_play)
+
+    p = sub.add_parser("export-html", help="write a self-contained HTML animation")
+    p.add_argument("result_dir", help="folder with result.json and result.npz")
+    p.add_argument("-o", "--output", help="HTML file (default: RESULT_DIR/animation.html)")
+    p.add_argument("--fps", type=int, default=30, help="frames per second (default: %(default)s)")
+    p.add_argument("--speed", type=_positive_float, default=1.0,
+                   help="playback speed (default: %(default)s)")
+    p.set_defaults(func=cmd_export_html)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``flapwing`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return args.func(args)
+    except FlapwingError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,128 @@
+"""Figures of a simulation result (the thesis's Figures 3.7–3.27 from our runs), as PNG files.
+
+Uses Matplotlib's object API with the Agg canvas: no window, no global pyplot state.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .sim.result import SimulationResult
+
+DPI = 110
+
+
+def _figure(rows=1, height=3.2):
+    fig = Figure(figsize=(8.0, height * rows), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig, path: Path) -> Path:
+    tmp = path.with_name(f".{path.stem}.tmp.png")
+    fig.savefig(tmp)
+    tmp.replace(path)
+    return path
+
+
+def _joint_labels(result):
+    names = result.config.get("joint_names")
+    n = result["q_d"].shape[1]
+    return names if names else [f"θ{i + 1}" for i in range(n)]
+
+
+def plot_result(result: SimulationResult, folder, prefix: str = "", section_names=None,
+                layout=None) -> list[Path]:
+    """Write the standard figures of a run into ``folder``; return the paths."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    t = result.t
+    n = result["q_d"].shape[1]
+    labels = _joint_labels(result)
+    paths = []
+
+    def series_figure(name, data, ylabel, title, scale=1.0, legend=labels):
+        fig = _figure()
+        ax = fig.add_subplot()
+        for i in range(data.shape[1]):
+            ax.plot(t, data[:, i] * scale, lw=1.0, label=legend[i] if legend else None)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+        if legend:
+            ax.legend(loc="upper right", fontsize=8, ncol=min(4, len(legend)))
+        paths.append(_save(fig, folder / f"{prefix}{name}.png"))
+
+    q_err = result["q"][:, -n:] - result["q_d"]
+    v_err = result["v"][:, -n:] - result["v_d"]
+    series_figure("joint_errors", q_err, "q − q_d [deg]", "Joint position errors",
+                  180 / math.pi)
+    series_figure("velocity_errors", v_err, "q̇ − q̇_d [deg/s]", "Joint velocity errors",
+                  180 / math.pi)
+    series_figure("control_effort", result["tau"], "τ [N m]", "Control effort")
+    if np.all(np.isfinite(result["lyapunov"])):
+        fig = _figure()
+        ax = fig.add_subplot()
+        ax.plot(t, result["lyapunov"], lw=1.0)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("V")
+        ax.set_title("Lyapunov function")
+        ax.grid(alpha=0.3)
+        paths.append(_save(fig, folder / f"{prefix}lyapunov.png"))
+    if "alpha" in result.series:
+        names = section_names or [f"section {i + 1}" for i in range(result["alpha"].shape[1])]
+        series_figure("angle_of_attack", result["alpha"], "α [deg]", "Angle of attack",
+                      180 / math.pi, legend=names)
+        fig = _figure()
+        ax = fig.add_subplot()
+        ax.plot(t, result["total_lift"], lw=1.0, label="Σ L_i")
+        ax.plot(t, result["total_drag"], lw=1.0, label="Σ D_i")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("force [N]")
+        ax.set_title("Total lift and drag")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        paths.append(_save(fig, folder / f"{prefix}total_lift.png"))
+        if "lift_hat" in result.series:
+            active = [i for i in range(result["lift"].shape[1])
+                      if np.abs(result["lift"][:, i]).max() > 0]
+            fig = _figure(rows=max(1, len(active)), height=2.4)
+            for k, i in enumerate(active):
+                ax = fig.add_subplot(len(active), 1, k + 1)
+                ax.plot(t, result["lift"][:, i], lw=1.0, label=f"L ({names[i]})")
+                ax.plot(t, result["lift_hat"][:, i], lw=1.0, ls="--", label="estimated L̂")
+                ax.set_ylabel("[N]")
+                ax.grid(alpha=0.3)
+                ax.legend(fontsize=8, loc="upper right")
+            ax.set_xlabel("t [s]")
+            fig.suptitle("Lift and estimated lift")
+            paths.append(_save(fig, folder / f"{prefix}lift_vs_estimate.png"))
+    omega_true = result.config.get("omega_true")
+    if "omega_hat" in result.series and omega_true is not None and layout is not None:
+        err = np.asarray(omega_true) - result["omega_hat"]
+        active = [i for i, name in enumerate(layout.section_names)
+                  if np.abs(err[:, layout.block(i, "L")] - err[0, layout.block(i, "L")]).max()
+                  + np.abs(err[:, layout.block(i, "D")] - err[0, layout.block(i, "D")]).max()
+                  > 0]
+        active = active or list(range(layout.n_sections))
+        fig = _figure(rows=len(active), height=2.6)
+        for k, i in enumerate(active):
+            ax = fig.add_subplot(len(active), 1, k + 1)
+            for kind, style in (("L", "-"), ("D", ":")):
+                block = err[:, layout.block(i, kind)]
+                for j in range(block.shape[1]):
+                    ax.plot(t, block[:, j], ls=style, lw=0.9,
+                            label=f"{kind}[{j}]" if k == 0 else None)
+            ax.set_ylabel(f"Ω̃ {layout.section_names[i]}")
+            ax.grid(alpha=0.3)
+        fig.axes[0].legend(fontsize=6, ncol=9, loc="upper right")
+        fig.axes[-1].set_xlabel("t [s]")
+        fig.suptitle("Parameter errors Ω − Ω̂ (solid: lift, dotted: drag)")
+        paths.append(_save(fig, folder / f"{prefix}parameter_errors.png"))
+    return paths

@@ -1,0 +1,73 @@
+"""Run an experiment end to end: simulate, save the result, metrics and figures."""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .plots import plot_result
+from .sim.experiment import build_simulation, load_experiment
+from .sim.metrics import compute_metrics, write_metrics
+from .sim.result import SimulationResult
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class ExperimentRun:
+    """What :func:`run_experiment` produced."""
+
+    name: str
+    folder: Path
+    result: SimulationResult
+    metrics: dict
+    figures: list
+
+
+class ProgressBar:
+    """A one-line text progress bar with an ETA, on a stream (standard error by default)."""
+
+    def __init__(self, label: str, stream=None, width: int = 30):
+        self.label, self.stream, self.width = label, stream or sys.stderr, width
+        self.start = time.perf_counter()
+
+    def __call__(self, fraction: float) -> None:
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed * (1 - fraction) / fraction if fraction > 0 else float("nan")
+        filled = int(self.width * fraction)
+        bar = "#" * filled + "-" * (self.width - filled)
+        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:5.1f}% "
+                          f"elapsed {elapsed:6.1f} s  eta {eta:6.1f} s")
+        if fraction >= 1.0:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
+                   figures=True) -> ExperimentRun:
+    """Simulate an experiment and write ``result.npz/json``, ``metrics.json`` and figures.
+
+    ``out_dir`` defaults to ``out/<name>``. A diverged run is saved too (status
+    ``diverged``, partial series).
+    """
+    cfg = load_experiment(name_or_path, overrides)
+    name = cfg["name"]
+    folder = Path(out_dir) if out_dir is not None else Path("out") / name
+    sim = build_simulation(cfg)
+    bar = ProgressBar(name) if progress else None
+    result = sim.run(progress=bar)
+    if bar is not None and result.status != "ok":
+        sys.stderr.write("\n")
+    result.save(folder)
+    layout = getattr(sim.controller, "aero", None)
+    layout = layout.layout if layout is not None else None
+    metrics = compute_metrics(result, layout)
+    write_metrics(metrics, folder)
+    paths = []
+    if figures and result.t.size > 1:
+        names = [s.name for s in sim.plant.aero.sections] if sim.plant.aero else None
+        paths = plot_result(result, folder, section_names=names, layout=layout)
+    return ExperimentRun(name, folder, result, metrics, paths)

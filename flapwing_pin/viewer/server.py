@@ -1,0 +1,170 @@
+"""A meshcat server that listens on the loopback interface only.
+
+meshcat's own server (``python -m meshcat.servers.zmqserver``, which ``meshcat.Visualizer()``
+starts) puts ``127.0.0.1`` in its URL but binds its web port on every interface
+(shared/spec/pinocchio-notes.md). :class:`LoopbackBridge` is meshcat's bridge with the web
+port bound to ``127.0.0.1`` as well as the ZeroMQ port; :func:`start_server` runs it in a child
+process (``python -m flapwing_pin.viewer.server``) and :class:`ServerProcess` stops it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import selectors
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+
+from ..errors import FlapwingError
+
+LOOPBACK = "127.0.0.1"
+START_TIMEOUT = 30.0  # [s] for the child to bind its ports and print its URLs
+
+
+class ViewerServerError(FlapwingError, RuntimeError):
+    """The meshcat server could not be started, reached or stopped."""
+
+
+@dataclass
+class ServerProcess:
+    """A running loopback meshcat server: its child process and its two URLs."""
+
+    process: subprocess.Popen
+    zmq_url: str  # tcp://127.0.0.1:<port>, for meshcat.Visualizer(zmq_url=...)
+    web_url: str  # http://127.0.0.1:<port>/static/, for a browser
+    log: object  # the temporary file that receives the child's stderr
+
+    @property
+    def pid(self) -> int:
+        """Process id of the server."""
+        return self.process.pid
+
+    @property
+    def running(self) -> bool:
+        """Whether the child process is still alive."""
+        return self.process.poll() is None
+
+    def stop(self, timeout: float = 5.0) -> int:
+        """Stop the server (SIGTERM, then SIGKILL after ``timeout`` [s]); return its exit code."""
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(timeout)
+        for stream in (self.process.stdout, self.log):
+            if stream is not None and not stream.closed:
+                stream.close()
+        return self.process.returncode
+
+
+def start_server(web_port: int | None = None, timeout: float = START_TIMEOUT) -> ServerProcess:
+    """Start :func:`main` in a child process and wait until it listens.
+
+    Parameters
+    ----------
+    web_port
+        Port of the web server; default: the first free one from 7000 on (meshcat's rule).
+    timeout
+        How long to wait for the child to report its URLs [s].
+
+    Raises
+    ------
+    ViewerServerError
+        If the child exits or stays silent for ``timeout`` seconds.
+    """
+    args = [sys.executable, "-u", "-m", "flapwing_pin.viewer.server"]
+    if web_port is not None:
+        args += ["--web-port", str(int(web_port))]
+    log = tempfile.TemporaryFile(mode="w+b")
+    # A new session keeps a Ctrl-C in the terminal from reaching the server before we stop it.
+    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=log, stdin=subprocess.DEVNULL,
+                               start_new_session=True)
+    urls = {}
+    deadline = time.monotonic() + timeout
+    with selectors.DefaultSelector() as selector:
+        selector.register(process.stdout, selectors.EVENT_READ)
+        while len(urls) < 2:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or process.poll() is not None or not selector.select(remaining):
+                break
+            line = process.stdout.readline().decode("utf-8", "replace").strip()
+            if not line:
+                continue
+            key, _, value = line.partition("=")
+            if key in ("zmq_url", "web_url"):
+                urls[key] = value
+    if len(urls) < 2:
+        server = ServerProcess(process, "", "", log)
+        code = server.stop()
+        log_text = _read_log(log)
+        raise ViewerServerError(
+            f"the meshcat server did not start within {timeout:g} s (exit code {code}): "
+            f"{log_text or 'no output'}"
+        )
+    return ServerProcess(process, urls["zmq_url"], urls["web_url"], log)
+
+
+def _read_log(log) -> str:
+    if log.closed:
+        return ""
+    log.seek(0)
+    return log.read().decode("utf-8", "replace").strip()[-2000:]
+
+
+def _bridge_class():
+    # Imported here: tornado and the bridge are needed in the server process only.
+    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+    class LoopbackBridge(ZMQWebSocketBridge):
+        """meshcat's ZeroMQ–WebSocket bridge with its web port bound to ``127.0.0.1`` only."""
+
+        def __init__(self, port: int | None = None):
+            super().__init__(host=LOOPBACK, port=port)
+
+        def make_app(self):
+            app = super().make_app()
+            listen = app.listen
+
+            def listen_on_loopback(port, address=None, **kwargs):
+                return listen(port, address=LOOPBACK, **kwargs)
+
+            app.listen = listen_on_loopback
+            return app
+
+    return LoopbackBridge
+
+
+def main(argv=None) -> int:
+    """Run a loopback meshcat server until SIGTERM or SIGINT; print its URLs first."""
+    parser = argparse.ArgumentParser(
+        prog="python -m flapwing_pin.viewer.server",
+        description="Serve the meshcat viewer on 127.0.0.1 only (web and ZeroMQ ports).",
+    )
+    parser.add_argument("--web-port", type=int, default=None,
+                        help="web port (default: the first free one from 7000 on)")
+    args = parser.parse_args(argv)
+    bridge = _bridge_class()(port=args.web_port)
+    print(f"zmq_url={bridge.zmq_url}")
+    print(f"web_url={bridge.web_url}")
+    sys.stdout.flush()
+    # Later chatter (meshcat prints connection errors to stdout) goes to the log, so an unread
+    # pipe can never fill up and block the server.
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+
+    def stop(signum, frame):
+        bridge.ioloop.add_callback_from_signal(bridge.ioloop.stop)
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    bridge.run()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

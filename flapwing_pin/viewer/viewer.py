@@ -1,0 +1,503 @@
+"""The meshcat viewer: a robot, its frames, lift and drag arrows, wing-tip traces, HTML export.
+
+Scene layout (meshcat paths under ``/meshcat``)::
+
+    flapwing/robot/<visual>          one node per URDF visual (box, cylinder, sphere)
+    flapwing/frames/dh/<frame>       DH frames as triads (hidden unless show_frames(True))
+    flapwing/frames/ac/<frame>       aerodynamic centres as triads
+    flapwing/forces/lift/<section>   lift arrows (blue), one per section with area > 0
+    flapwing/forces/drag/<section>   drag arrows (red)
+    flapwing/traces/<chain>          wing-tip traces
+
+The server is always ours and bound to 127.0.0.1 (:mod:`.server`) unless ``zmq_url`` names one
+that is already running.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import io
+import json
+import logging
+import math
+import os
+import tempfile
+import time
+import webbrowser
+from pathlib import Path
+
+import meshcat
+import meshcat.animation as ma
+import meshcat.geometry as mg
+import meshcat.transformations as mtf
+import numpy as np
+import zmq
+
+from ..errors import FlapwingTypeError
+from ..model import RobotModel, load_prototype
+from .replay import ReplayFrames, ResultReplay, check_fps, check_speed
+from .scene import RobotScene, meshcat_object
+from .server import ViewerServerError, start_server
+
+log = logging.getLogger(__name__)
+
+ROOT = "flapwing"
+LIFT_COLOR = 0x1F5FFF
+DRAG_COLOR = 0xE0201C
+TRACE_COLOR = 0x0E8A3E
+ARROW_FRACTION = 0.4  # length of the longest arrow of each kind, per scene size
+FRAME_FRACTION = 0.08  # triad length per scene size
+REPLY_TIMEOUT = 20.0  # [s] for the server to answer one command
+TRACE_PERIOD = 0.1  # [s] of wall time between two updates of the live wing-tip trace
+CAMERA_DIRECTION = (0.5, -1.0, 0.9)  # world axes, from the orbit centre to the camera
+CAMERA_DISTANCE = 0.9  # per diameter of the drawn scene around the origin
+_TITLE = "<title>MeshCat</title>"
+
+
+def _quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:3, :3] = rotation
+    return mtf.quaternion_from_matrix(pose)
+
+
+def _rotation_y_to(direction: np.ndarray) -> np.ndarray:
+    """Return the smallest rotation taking the y axis to the unit vector ``direction``."""
+    y = np.array([0.0, 1.0, 0.0])
+    axis = np.cross(y, direction)
+    s, c = np.linalg.norm(axis), float(np.dot(y, direction))
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = axis / s
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + s * kx + (1.0 - c) * kx @ kx
+
+
+def arrow_pose(origin: np.ndarray, vector: np.ndarray):
+    """Place a unit arrow along y from ``origin`` to ``origin + vector``.
+
+    Returns ``(position, rotation, length)``: the arrow's pose and its scale along y.
+    """
+    length = float(np.linalg.norm(vector))
+    rotation = _rotation_y_to(vector / length) if length > 0 else np.eye(3)
+    # A zero scale makes a singular matrix; a micrometre-long arrow is invisible all the same.
+    return np.asarray(origin, float), rotation, max(length, 1e-6)
+
+
+def _connect(zmq_url: str, timeout: float = REPLY_TIMEOUT) -> meshcat.Visualizer:
+    """Connect a ``meshcat.Visualizer`` to the server at ``zmq_url`` (``ViewerServerError``)."""
+    context = zmq.Context.instance()
+    probe = context.socket(zmq.REQ)
+    probe.setsockopt(zmq.LINGER, 0)
+    probe.setsockopt(zmq.RCVTIMEO, int(timeout * 1000))
+    try:
+        probe.connect(zmq_url)
+        probe.send(b"url")
+        probe.recv()
+    except zmq.ZMQError as err:
+        raise ViewerServerError(
+            f"no meshcat server answers at {zmq_url} within {timeout:g} s: {err}"
+        ) from err
+    finally:
+        probe.close()
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+        vis = meshcat.Visualizer(zmq_url=zmq_url)
+    vis.window.zmq_socket.setsockopt(zmq.RCVTIMEO, int(timeout * 1000))
+    vis.window.zmq_socket.setsockopt(zmq.LINGER, 0)
+    return vis
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _seek_script(start: float, speed: float) -> str:
+    """JavaScript: ``#t=<seconds>`` in the address pauses the replay at that simulated time."""
+    return f"""<script>
+(function () {{
+  var match = /(?:^#|&)t=([-+0-9.eE]+)/.exec(window.location.hash);
+  if (!match) {{ return; }}
+  var clipTime = (parseFloat(match[1]) - {json.dumps(start)}) / {json.dumps(speed)};
+  var tries = 0;
+  var timer = setInterval(function () {{
+    var animator = viewer.animator;
+    if (animator.actions.length === 0) {{ return; }}
+    animator.pause();
+    animator.seek(clipTime);
+    animator.display_progress(clipTime);
+    tries += 1;
+    if (tries >= 10) {{ clearInterval(timer); }}
+  }}, 30);
+}})();
+</script>
+"""
+
+
+def _legend(title: str, scales) -> str:
+    lift, drag = (f" {s:.3g} m/N" if s > 0 else "" for s in scales)
+    return f"""<div id="flapwing-legend" style="position: fixed; left: 8px; bottom: 8px;
+ font: 13px sans-serif; color: #fff; background: rgba(0, 0, 0, 0.45); padding: 4px 8px;
+ border-radius: 4px; pointer-events: none">{title} &middot;
+ <span style="color: #{LIFT_COLOR:06x}; font-weight: bold">&#9632; lift{lift}</span>
+ <span style="color: #{DRAG_COLOR:06x}; font-weight: bold">&#9632; drag{drag}</span>
+ <span style="color: #{TRACE_COLOR:06x}; font-weight: bold">&#9632; wing tip</span></div>
+"""
+
+
+class Viewer:
+    """A robot in meshcat, on a server listening on 127.0.0.1 only.
+
+    Parameters
+    ----------
+    model
+        A :class:`~flapwing_pin.model.RobotModel` or a prototype name.
+    zmq_url
+        Connect to this running meshcat server instead of starting one (``close()`` then leaves
+        it running).
+    open
+        Open :attr:`url` in the default web browser.
+
+    Examples
+    --------
+    >>> with Viewer("daedalus") as viewer:          # doctest: +SKIP
+    ...     print(viewer.url)
+    ...     viewer.show_frames(True)
+    ...     viewer.play("out/e3", speed=0.25)
+    """
+
+    def __init__(self, model, *, zmq_url: str | None = None, open: bool = False):
+        if isinstance(model, str):
+            model = load_prototype(model)
+        if not isinstance(model, RobotModel):
+            raise FlapwingTypeError(
+                f"model must be a RobotModel or a prototype name, got {type(model).__name__}"
+            )
+        self._server = None
+        self._vis = None
+        if zmq_url is None:
+            self._server = start_server()
+            atexit.register(self._server.stop)
+            zmq_url = self._server.zmq_url
+        try:
+            self._vis = _connect(zmq_url)
+            self.url = self._vis.url()
+        except BaseException:
+            self.close()
+            raise
+        self.zmq_url = zmq_url
+        self._frames_visible = False
+        self._sections = ()
+        self.scales = (0.0, 0.0)  # [m/N] lift and drag arrow lengths per newton
+        self._load(model)
+        self.show(model.home())
+        log.info("meshcat viewer of %s at %s", model.name, self.url)
+        if open:
+            webbrowser.open(self.url, new=2)
+
+    # -- life cycle --------------------------------------------------------------------------
+
+    @property
+    def server_pid(self) -> int | None:
+        """Process id of the server this viewer started (None when it connected to one)."""
+        return None if self._server is None else self._server.pid
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` was called."""
+        return self._vis is None and self._server is None
+
+    def close(self) -> None:
+        """Disconnect, and stop the server if this viewer started it. Safe to call twice."""
+        if self._vis is not None:
+            self._vis.window.zmq_socket.close(linger=0)
+            self._vis = None
+        if self._server is not None:
+            server, self._server = self._server, None
+            atexit.unregister(server.stop)
+            server.stop()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Viewer({self.model.name!r}, url={self.url!r})"
+
+    def wait_for_browser(self) -> None:
+        """Block until a browser has the viewer open."""
+        self._send(lambda: self._vis.wait())
+
+    # -- drawing -----------------------------------------------------------------------------
+
+    def _send(self, command):
+        if self._vis is None:
+            raise ViewerServerError("the viewer is closed")
+        try:
+            return command()
+        except zmq.ZMQError as err:
+            raise ViewerServerError(f"the meshcat server at {self.zmq_url} does not answer: "
+                                    f"{err}") from err
+
+    def _node(self, path: str):
+        return self._vis[f"{ROOT}/{path}"]
+
+    def _load(self, model: RobotModel, scene: RobotScene | None = None, points=None,
+              frames: bool = True) -> None:
+        """Draw ``model`` from scratch: visuals, frames (unless ``frames=False``), camera."""
+        self.model = model
+        self.scene = scene if scene is not None else RobotScene(model)
+        self._sections = ()
+        points = self.scene.points(model.home()) if points is None else points
+        low, high = points.min(axis=0), points.max(axis=0)
+        self.size = max(float(np.linalg.norm(high - low)), 0.1)  # [m]
+        self._send(lambda: self._vis[ROOT].delete())
+        self._intrinsic = {}
+        for visual in self.scene.visuals:
+            geometry, material, intrinsic = meshcat_object(visual)
+            self._intrinsic[visual.name] = intrinsic
+            node = self._node(f"robot/{visual.name}")
+            self._send(lambda n=node, g=geometry, m=material: n.set_object(g, m))
+        if frames:
+            triad = mg.triad(FRAME_FRACTION * self.size)
+            for frame in self.scene.frames:
+                node = self._node(f"frames/{frame.kind}/{frame.name}")
+                self._send(lambda n=node: n.set_object(triad))
+            self.show_frames(self._frames_visible)
+        self._aim_camera(points)
+
+    def _aim_camera(self, points: np.ndarray) -> None:
+        """Place the camera on ``CAMERA_DIRECTION`` so that ``points`` ``(K, 3)`` [m] fit.
+
+        meshcat's orbit controls always look at the world origin, where the robots' bases are.
+        """
+        extent = max(2.0 * float(np.linalg.norm(points, axis=1).max()), 0.1)
+        direction = np.asarray(CAMERA_DIRECTION, dtype=float)
+        offset = CAMERA_DISTANCE * extent * direction / np.linalg.norm(direction)
+        # The 20 m grid lies far off at this scale: the world axes are the reference.
+        self._send(lambda: self._vis["/Grid"].set_property("visible", False))
+        # The camera sits in the y-up "rotated" frame, where world (x, y, z) reads (x, z, −y).
+        self._send(lambda: self._vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(offset[0]), float(offset[2]), float(-offset[1])]))
+
+    def show(self, q) -> None:
+        """Pose the robot at configuration ``q`` (length ``model.nq``)."""
+        q = self.model.check_q(q)
+        for name, pose in self.scene.visual_poses(q).items():
+            node = self._node(f"robot/{name}")
+            matrix = pose @ self._intrinsic[name]
+            self._send(lambda n=node, m=matrix: n.set_transform(m))
+        poses = self.scene.frame_poses(q)
+        for frame in self.scene.frames:
+            node = self._node(f"frames/{frame.kind}/{frame.name}")
+            self._send(lambda n=node, m=poses[frame.name]: n.set_transform(m))
+
+    def show_frames(self, visible: bool = True) -> None:
+        """Show or hide the DH and aerodynamic-centre triads."""
+        self._frames_visible = bool(visible)
+        self._send(lambda: self._node("frames").set_property("visible", self._frames_visible))
+
+    def _draw_arrows(self, sections) -> None:
+        self._send(lambda: self._node("forces").delete())
+        self._sections = tuple(sections)
+        radius = 0.006 * self.size
+        shaft = mg.Cylinder(0.8, radius)
+        head = mg.Cylinder(0.2, radiusTop=0.0, radiusBottom=2.5 * radius)
+        for kind, color in (("lift", LIFT_COLOR), ("drag", DRAG_COLOR)):
+            material = mg.MeshLambertMaterial(color=color)
+            for section in self._sections:
+                node = self._node(f"forces/{kind}/{section}")
+                self._send(lambda n=node, m=material: n["shaft"].set_object(shaft, m))
+                self._send(lambda n=node: n["shaft"].set_transform(
+                    mtf.translation_matrix([0.0, 0.4, 0.0])))
+                self._send(lambda n=node, m=material: n["head"].set_object(head, m))
+                self._send(lambda n=node: n["head"].set_transform(
+                    mtf.translation_matrix([0.0, 0.9, 0.0])))
+
+    def _draw_trace(self, chain: str, points: np.ndarray) -> None:
+        points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+        if points.shape[0] < 2:
+            points = np.repeat(points[:1], 2, axis=0)
+        line = mg.Line(mg.PointsGeometry(points.T), mg.LineBasicMaterial(color=TRACE_COLOR))
+        node = self._node(f"traces/{chain}")
+        self._send(lambda: node.set_object(line))
+
+    def _prepare(self, result, fps, speed, frames=None, with_frames=True):
+        """Validate, resample ``result`` and draw its model and arrows; return the pieces."""
+        speed, fps = check_speed(speed), check_fps(fps)
+        replay = result if isinstance(result, ResultReplay) else ResultReplay(result)
+        times = replay.frame_times(fps=fps, speed=speed, frames=frames)
+        sampled = replay.sample(times)
+        stride = max(1, len(sampled) // 20)
+        points = np.concatenate([replay.scene.points(q) for q in sampled.q[::stride]])
+        self._load(replay.model, replay.scene, points, frames=with_frames)
+        self._draw_arrows(replay.sections)
+        self.scales = self.force_scales(sampled)
+        tips = [position + length * rotation[:, 1] for k in range(0, len(sampled), stride)
+                for _, (position, rotation, length) in self._arrow_poses(sampled, k)]
+        if tips:
+            self._aim_camera(np.concatenate([points, np.array(tips)]))
+        return replay, sampled, speed, fps
+
+    def force_scales(self, sampled: ReplayFrames) -> tuple:
+        """Return the arrow lengths per newton ``(lift, drag)`` [m/N].
+
+        The longest arrow of each kind is ``ARROW_FRACTION`` of the scene size.
+        """
+        scales = []
+        for vectors in (sampled.lift, sampled.drag):
+            largest = float(np.linalg.norm(vectors, axis=-1).max()) if vectors.size else 0.0
+            scales.append(ARROW_FRACTION * self.size / largest if largest > 0 else 0.0)
+        return tuple(scales)
+
+    def _arrow_poses(self, sampled: ReplayFrames, k: int):
+        for kind, vectors, scale in (("lift", sampled.lift, self.scales[0]),
+                                     ("drag", sampled.drag, self.scales[1])):
+            for i, section in enumerate(self._sections):
+                yield (f"forces/{kind}/{section}",
+                       arrow_pose(sampled.ac_positions[k, i], scale * vectors[k, i]))
+
+    # -- replay ------------------------------------------------------------------------------
+
+    def play(self, result, speed: float = 1.0, fps: float = 30.0) -> int:
+        """Replay a result in real time scaled by ``speed``; return the number of frames shown.
+
+        Draws the robot, the lift (blue) and drag (red) arrows at each aerodynamic centre and
+        a growing wing-tip trace. Frames are dropped, not delayed, when the viewer falls behind.
+
+        Parameters
+        ----------
+        result
+            A :class:`~flapwing_pin.sim.result.SimulationResult` or its folder.
+        speed
+            Simulated seconds per wall-clock second (0.25 = four times slower).
+        fps
+            Frames per wall-clock second.
+        """
+        replay, sampled, speed, fps = self._prepare(result, fps, speed)
+        trace_times, traces = replay.tip_traces()
+        t0 = sampled.times[0]
+        start = time.monotonic()
+        shown, last_trace, k = 0, -math.inf, 0
+        while k < len(sampled):
+            due = start + (sampled.times[k] - t0) / speed
+            wait = due - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            else:
+                late = np.searchsorted(sampled.times, t0 + (time.monotonic() - start) * speed)
+                k = int(min(max(k, late - 1), len(sampled) - 1))
+            self.show(sampled.q[k])
+            for path, (position, rotation, length) in self._arrow_poses(sampled, k):
+                matrix = np.eye(4)
+                matrix[:3, :3] = rotation @ np.diag([1.0, length, 1.0])
+                matrix[:3, 3] = position
+                self._send(lambda p=path, m=matrix: self._node(p).set_transform(m))
+            now = time.monotonic()
+            if now - last_trace >= TRACE_PERIOD or k == len(sampled) - 1:
+                upto = np.searchsorted(trace_times, sampled.times[k], side="right")
+                for chain, points in traces.items():
+                    self._draw_trace(chain, points[: max(upto, 1)])
+                last_trace = now
+            shown += 1
+            k += 1
+        return shown
+
+    def animation(self, result, *, fps: float = 30.0, speed: float = 1.0,
+                  frames: int | None = None) -> ma.Animation:
+        """Draw ``result``'s scene and return its meshcat animation (not yet sent).
+
+        One clip per visual geometry (position and quaternion tracks) and per arrow (position,
+        quaternion and scale tracks), each with ``frames`` keyframes (default
+        ``round(duration · fps / speed)``) spread over the result, lasting ``duration / speed``
+        when played. The wing-tip traces are drawn whole; the frame triads are left out.
+        """
+        return self._animation(result, fps, speed, frames)[0]
+
+    def _animation(self, result, fps, speed, frames):
+        replay, sampled, speed, fps = self._prepare(result, fps, speed, frames,
+                                                            with_frames=False)
+        _, traces = replay.tip_traces()
+        for chain, points in traces.items():
+            self._draw_trace(chain, points)
+        count = len(sampled)
+        duration = replay.duration
+        clip_fps = (count - 1) * speed / duration if duration > 0 else fps
+        anim = ma.Animation(default_framerate=clip_fps)
+        root = self._vis[ROOT]
+        for k in range(count):
+            with anim.at_frame(root, k) as frame:
+                for name, pose in self.scene.visual_poses(sampled.q[k]).items():
+                    frame[f"robot/{name}"].set_transform(pose @ self._intrinsic[name])
+                for path, (position, rotation, length) in self._arrow_poses(sampled, k):
+                    x, y, z, w = np.roll(_quaternion_wxyz(rotation), -1)
+                    node = frame[path]
+                    node.set_property("position", "vector3", [float(p) for p in position])
+                    node.set_property("quaternion", "quaternion",
+                                      [float(x), float(y), float(z), float(w)])
+                    node.set_property("scale", "vector3", [1.0, float(length), 1.0])
+        return anim, replay, speed
+
+    def set_animation(self, result, *, fps: float = 30.0, speed: float = 1.0,
+                      frames: int | None = None, play: bool = True) -> ma.Animation:
+        """Load :meth:`animation` of ``result`` into the viewer (its Animations panel)."""
+        return self._set_animation(result, fps, speed, frames, play)[0]
+
+    def _set_animation(self, result, fps, speed, frames, play):
+        anim, replay, speed = self._animation(result, fps, speed, frames)
+        self._send(lambda: self._vis.set_animation(anim, play=play))
+        return anim, replay, speed
+
+    def static_html(self) -> str:
+        """Return the current scene as one self-contained HTML page (meshcat's ``static_html``)."""
+        return self._send(lambda: self._vis.static_html())
+
+    def export_html(self, result, path, *, fps: float = 30.0, speed: float = 1.0,
+                    frames: int | None = None) -> Path:
+        """Write a self-contained HTML file that replays ``result``; return its path.
+
+        The file needs no network: meshcat's JavaScript and the scene are inlined. It plays
+        once on load; the Animations panel replays and scrubs, and ``file.html#t=0.5`` opens
+        it paused at simulated time 0.5 s. Written to a temporary file, then renamed.
+        """
+        path = Path(path)
+        _, replay, speed = self._set_animation(result, fps, speed, frames, True)
+        html = self.static_html()
+        title = f"{replay.model.name} replay"
+        name = (replay.result.config or {}).get("experiment") or {}
+        if isinstance(name, dict) and name.get("name"):
+            title = f"{replay.model.name} &middot; {name['name']}"
+        title += f" &middot; {speed:g}&times;"
+        html = html.replace(_TITLE, f"<title>flapwing_pin: {title}</title>", 1)
+        tail = html.rfind("</body>")
+        extra = _legend(title, self.scales) + _seek_script(replay.start, speed)
+        html = html[:tail] + extra + html[tail:] if tail >= 0 else html + extra
+        _atomic_write(path, html)
+        return path
+
+
+def export_html(result, path, *, fps: float = 30.0, speed: float = 1.0,
+                frames: int | None = None) -> Path:
+    """Write a self-contained HTML replay of ``result`` (or its folder) to ``path``.
+
+    Starts a private loopback meshcat server for the export and stops it afterwards; see
+    :meth:`Viewer.export_html`.
+    """
+    check_speed(speed)
+    check_fps(fps)
+    replay = result if isinstance(result, ResultReplay) else ResultReplay(result)
+    replay.frame_count(fps=fps, speed=speed, frames=frames)
+    with Viewer(replay.model) as viewer:
+        return viewer.export_html(replay, path, fps=fps, speed=speed, frames=frames)
