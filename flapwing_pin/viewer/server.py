@@ -150,18 +150,19 @@ def main(argv=None) -> int:
                         help="web port (default: the first free one from 7000 on)")
     args = parser.parse_args(argv)
     bridge = _bridge_class()(port=args.web_port)
+
+    def stop(signum, frame):
+        bridge.ioloop.add_callback_from_signal(bridge.ioloop.stop)
+
+    # Installed before the URLs are printed: a parent may stop us as soon as it reads them.
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
     print(f"zmq_url={bridge.zmq_url}")
     print(f"web_url={bridge.web_url}")
     sys.stdout.flush()
     # Later chatter (meshcat prints connection errors to stdout) goes to the log, so an unread
     # pipe can never fill up and block the server.
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
-
-    def stop(signum, frame):
-        bridge.ioloop.add_callback_from_signal(bridge.ioloop.stop)
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
     bridge.run()
     return 0
 

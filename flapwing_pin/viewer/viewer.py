@@ -189,18 +189,18 @@ class Viewer:
             self._server = start_server()
             atexit.register(self._server.stop)
             zmq_url = self._server.zmq_url
-        try:
-            self._vis = _connect(zmq_url)
-            self.url = self._vis.url()
-        except BaseException:
-            self.close()
-            raise
         self.zmq_url = zmq_url
         self._frames_visible = False
         self._sections = ()
         self.scales = (0.0, 0.0)  # [m/N] lift and drag arrow lengths per newton
-        self._load(model)
-        self.show(model.home())
+        try:
+            self._vis = _connect(zmq_url)
+            self.url = self._vis.url()
+            self._load(model)
+            self.show(model.home())
+        except BaseException:
+            self.close()
+            raise
         log.info("meshcat viewer of %s at %s", model.name, self.url)
         if open:
             webbrowser.open(self.url, new=2)
@@ -237,8 +237,20 @@ class Viewer:
         return f"Viewer({self.model.name!r}, url={self.url!r})"
 
     def wait_for_browser(self) -> None:
-        """Block until a browser has the viewer open."""
-        self._send(lambda: self._vis.wait())
+        """Block until a browser has the viewer open (Ctrl-C interrupts)."""
+        socket = self._vis.window.zmq_socket
+        self._send(lambda: socket.send(b"wait"))
+        while True:
+            try:
+                socket.recv()
+                return
+            except zmq.Again:
+                if self._server is not None and not self._server.running:
+                    raise ViewerServerError("the meshcat server stopped while waiting for a "
+                                            "browser") from None
+            except zmq.ZMQError as err:
+                raise ViewerServerError(f"the meshcat server at {self.zmq_url} does not "
+                                        f"answer: {err}") from err
 
     # -- drawing -----------------------------------------------------------------------------
 
