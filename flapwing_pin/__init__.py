@@ -5,7 +5,13 @@ aerodynamics with hat-function coefficient models, and adaptive controllers, sim
 fixed-step loop and shown in meshcat.
 """
 
-from .errors import DivergenceError, FlapwingError, FlapwingTypeError, FlapwingValueError, ModelFileError
+from .errors import (
+    DivergenceError,
+    FlapwingError,
+    FlapwingTypeError,
+    FlapwingValueError,
+    ModelFileError,
+)
 from .model import RobotModel, load_prototype
 from .spec import PROTOTYPE_NAMES, PrototypeSpec, load_spec
 

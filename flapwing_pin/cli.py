@@ -51,7 +51,7 @@ def _summary_table(rows) -> str:
     widths = [max(len(str(r[i])) for r in lines) for i in range(len(header))]
     out = []
     for k, r in enumerate(lines):
-        out.append("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
+        out.append("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)))
         if k == 0:
             out.append("  ".join("-" * w for w in widths))
     return "\n".join(out)

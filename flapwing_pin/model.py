@@ -51,9 +51,8 @@ class JointCoupling:
 
 def _read_urdf(text: str, source: str) -> yourdfpy.URDF:
     try:
-        urdf = yourdfpy.URDF.load(
-            _TextFile(text), build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False
-        )
+        urdf = yourdfpy.URDF.load(_TextFile(text), build_scene_graph=False, load_meshes=False,
+                                  build_collision_scene_graph=False)
     except Exception as err:  # yourdfpy raises lxml, KeyError and AttributeError on bad files
         raise ModelFileError(f"{source} is not a valid URDF: {err}") from err
     if urdf.robot is None or not urdf.robot.links:

@@ -35,6 +35,7 @@ class ProgressBar:
         self.start = time.perf_counter()
 
     def __call__(self, fraction: float) -> None:
+        """Redraw the bar at ``fraction`` (0 to 1) done."""
         elapsed = time.perf_counter() - self.start
         eta = elapsed * (1 - fraction) / fraction if fraction > 0 else float("nan")
         filled = int(self.width * fraction)

@@ -334,9 +334,8 @@ class PrototypeSpec:
                 raise FlapwingValueError(
                     f"{self.name}: expected {len(self.sections)} areas, got {len(values)}"
                 )
-        sections = tuple(
-            dataclasses.replace(s, area=float(a)) for s, a in zip(self.sections, values)
-        )
+        sections = tuple(dataclasses.replace(s, area=float(a))
+                         for s, a in zip(self.sections, values, strict=True))
         return dataclasses.replace(self, sections=sections)
 
 

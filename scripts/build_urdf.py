@@ -11,6 +11,7 @@ from flapwing_pin.urdfgen import URDF_DIR, build_all
 
 
 def main(argv=None) -> int:
+    """Parse the arguments and write the URDFs."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", default=list(PROTOTYPE_NAMES),
                         help=f"prototypes to build (default: all of {', '.join(PROTOTYPE_NAMES)})")

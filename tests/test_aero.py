@@ -5,6 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import PROTOTYPES, random_state
 
 import flapwing_pin as fp
 from flapwing_pin.aero import (
@@ -18,7 +19,6 @@ from flapwing_pin.aero import (
     stall_coefficients,
 )
 from flapwing_pin.spec import SectionSpec
-from conftest import PROTOTYPES, random_state
 
 
 def _aero(name, **kw):
@@ -181,7 +181,7 @@ def test_callable_and_basis_models_agree_inside_the_range(rng):
     plain = CallableCoefficients(lambda a: basis.evaluate(a, THESIS_OMEGA_LIFT),
                                  lambda a: basis.evaluate(a, THESIS_OMEGA_DRAG))
     alpha = rng.uniform(-0.3, 0.3, 4)
-    for x, y in zip(plain.coefficients(alpha), coeffs.coefficients(alpha)):
+    for x, y in zip(plain.coefficients(alpha), coeffs.coefficients(alpha), strict=True):
         np.testing.assert_allclose(x, y, atol=1e-14)
     stall = stall_coefficients()
     cl, cd = stall.coefficients(np.radians([0.0, 10.0, 60.0]))

@@ -7,9 +7,9 @@ data files — the thesis's own route — and shares no code with the package's 
 
 import numpy as np
 import pytest
+from reference.dh_lagrange import DHLink, lagrange_model
 
 import flapwing_pin as fp
-from reference.dh_lagrange import DHLink, lagrange_model
 
 
 def _reference(spec):

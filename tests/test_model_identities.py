@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import random_state
 
 import flapwing_pin as fp
-from conftest import random_state
 
 N_STATES = 100
 

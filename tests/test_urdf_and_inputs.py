@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 import yourdfpy
+from conftest import PROTOTYPES
 
 import flapwing_pin as fp
 from flapwing_pin.spec import dh_transform
 from flapwing_pin.urdfgen import URDF_DIR, urdf_xml
-from conftest import PROTOTYPES
 
 
 @pytest.mark.parametrize("name", PROTOTYPES)
@@ -72,7 +72,7 @@ def test_dh_frames_follow_the_dh_table(name, rng):
     spec = m.spec
     for _ in range(20):
         q = m.random_configuration(rng)
-        angles = dict(zip(m.joint_names, q))
+        angles = dict(zip(m.joint_names, q, strict=True))
         T = np.eye(4)
         for link in spec.links:
             theta = (angles[link.joint] if link.mimic is None

@@ -149,7 +149,7 @@ class CallableCoefficients(CoefficientModel):
             return np.broadcast_to(np.asarray(funcs(alpha), dtype=float), alpha.shape)
         if len(funcs) != alpha.shape[0]:
             raise FlapwingValueError(f"expected {alpha.shape[0]} functions, got {len(funcs)}")
-        return np.array([float(f(a)) for f, a in zip(funcs, alpha)])
+        return np.array([float(f(a)) for f, a in zip(funcs, alpha, strict=True)])
 
     def coefficients(self, alpha):
         """Coefficients from the stored functions."""

@@ -3,7 +3,7 @@
 from .adaptive_dissipative import UPDATE_FORMS, AdaptiveDissipative
 from .adaptive_inversion import AdaptiveInversion
 from .approximate_inversion import SWITCHING_MODES, ApproximateInversion
-from .base import ControlOutput, Controller, Reference
+from .base import Controller, ControlOutput, Reference
 from .computed_torque import ComputedTorque
 
 __all__ = [

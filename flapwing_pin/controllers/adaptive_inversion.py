@@ -12,7 +12,7 @@ import numpy as np
 from .._validate import as_spd_matrix
 from ..aero.quasi_steady import QuasiSteadyAero
 from ..errors import FlapwingValueError
-from .base import ControlOutput, Controller, Reference, errors, estimate_mask
+from .base import Controller, ControlOutput, Reference, errors, estimate_mask
 
 
 class AdaptiveInversion(Controller):

@@ -17,7 +17,7 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from .._validate import as_spd_matrix, check_choice
 from ..errors import FlapwingValueError
-from .base import ControlOutput, Controller, Reference, errors
+from .base import Controller, ControlOutput, Reference, errors
 
 SWITCHING_MODES = ("hard", "soft", "none")
 

@@ -13,7 +13,7 @@ from .._validate import as_spd_matrix
 from ..aero.coefficients import CoefficientModel
 from ..aero.quasi_steady import QuasiSteadyAero
 from ..errors import FlapwingValueError
-from .base import ControlOutput, Controller, Reference, errors
+from .base import Controller, ControlOutput, Reference, errors
 
 
 class ComputedTorque(Controller):

@@ -9,6 +9,7 @@ inversion) and ``[plant]`` (torque limits). Any value can be overridden with
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -48,6 +49,11 @@ EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
 LAWS = ("computed_torque", "approximate_inversion", "adaptive_inversion",
         "adaptive_dissipative")
 TRUTHS = ("thesis", "zero", "stall")
+SECTION_FRAMES = ("physical", "thesis_literal")
+# The link-to-B rotation the thesis prints for every Daedalus section (Section 3.3.2), read as
+# v_B = R v_link. With the digest's conventions it gives β = ±90° at rest in the wind
+# (docs/aero.md); offered only to measure what the ruling changes.
+THESIS_LITERAL_B = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 
 
 def list_experiments() -> list[dict]:
@@ -178,6 +184,12 @@ def build_simulation(cfg: dict) -> Simulation:
     aero_cfg = cfg.get("aero", {})
     if "areas" in aero_cfg:
         spec = spec.with_areas(aero_cfg["areas"])
+    frames = check_choice(str(aero_cfg.get("section_frames", "physical")), SECTION_FRAMES,
+                          "section frames")
+    if frames == "thesis_literal":
+        spec = dataclasses.replace(spec, sections=tuple(
+            dataclasses.replace(sec, rotation=tuple(map(tuple, THESIS_LITERAL_B.T)))
+            for sec in spec.sections))
     model = load_prototype(spec, fixed_base=True) if spec.base == "floating" else load_prototype(
         spec)
     wind = aero_cfg.get("wind", [0.0, -5.0, 0.0])

@@ -41,7 +41,7 @@ class ExplicitRungeKutta:
                     xi += (dt * aij) * stages[j]
             stages.append(f(t + self.c[i] * dt, xi))
         out = x.copy()
-        for bi, ki in zip(self.b, stages):
+        for bi, ki in zip(self.b, stages, strict=True):
             if bi:
                 out += (dt * bi) * ki
         return out

@@ -22,8 +22,11 @@ def _json_float(x):
 
 
 def settling_time(t: np.ndarray, error: np.ndarray, fraction: float = SETTLING_FRACTION):
-    """First time after which every joint's |error| stays within ``fraction`` of the initial
-    largest |error|; ``None`` if it never does (or the initial error is zero)."""
+    """Settling time of an error series.
+
+    The first time after which every joint's |error| stays within ``fraction`` of the initial
+    largest |error|; ``None`` if it never does (or the initial error is zero).
+    """
     scale = np.abs(error[0]).max()
     if scale == 0.0:
         return None

@@ -228,7 +228,8 @@ class Simulation:
             return "the state became NaN or infinite"
         speed = np.abs(v).max()
         if speed > self.settings.velocity_bound:
-            return f"|q̇| = {speed:.4g} rad/s exceeded the velocity bound {self.settings.velocity_bound}"
+            bound = self.settings.velocity_bound
+            return f"|q̇| = {speed:.4g} rad/s exceeded the velocity bound {bound}"
         if self.settings.stop_at_joint_limits:
             joints = q[self._nq - self.model.n_joints :]
             low = joints < self.model.lower_limits - 1e-9

@@ -130,7 +130,9 @@ class FunctionTrajectory(Trajectory):
         if self._a is not None:
             a = self._vec(self._a(t), "qddot_d")
         elif self._v is not None:
-            a = (self._vec(self._v(t + h), "qdot_d") - self._vec(self._v(t - h), "qdot_d")) / (2 * h)
+            v_plus = self._vec(self._v(t + h), "qdot_d")
+            v_minus = self._vec(self._v(t - h), "qdot_d")
+            a = (v_plus - v_minus) / (2 * h)
         else:
             a = (self._vec(self._q(t + h), "q_d") - 2 * q + self._vec(self._q(t - h), "q_d")) / h**2
         return Reference(q=q, v=v, a=a)
