@@ -132,7 +132,7 @@ def cmd_report(args) -> int:
     from .report import build_report
 
     return build_report(out=Path(args.out), docs=Path(args.docs), duration=args.duration,
-                        quick=args.quick)
+                        quick=args.quick, reuse=args.reuse)
 
 
 def cmd_demo(args) -> int:
@@ -212,6 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_positive_float, default=None,
                    help="override every run's duration [s] (default: the files' 10 s)")
     p.add_argument("--quick", action="store_true", help="main runs only, no variants")
+    p.add_argument("--reuse", action="store_true",
+                   help="read runs already in --out instead of rerunning them")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("demo", help="run e3 with figures, metrics and an HTML animation")

@@ -61,11 +61,11 @@ def plot_result(result: SimulationResult, folder, prefix: str = "", section_name
 
     q_err = result["q"][:, -n:] - result["q_d"]
     v_err = result["v"][:, -n:] - result["v_d"]
-    series_figure("joint_errors", q_err, "q − q_d [deg]", "Joint position errors",
+    series_figure("joint_errors", q_err, r"$q - q_d$ [deg]", "Joint position errors",
                   180 / math.pi)
-    series_figure("velocity_errors", v_err, "q̇ − q̇_d [deg/s]", "Joint velocity errors",
+    series_figure("velocity_errors", v_err, r"$\dot q - \dot q_d$ [deg/s]", "Joint velocity errors",
                   180 / math.pi)
-    series_figure("control_effort", result["tau"], "τ [N m]", "Control effort")
+    series_figure("control_effort", result["tau"], r"$\tau$ [N m]", "Control effort")
     if np.all(np.isfinite(result["lyapunov"])):
         fig = _figure()
         ax = fig.add_subplot()
@@ -77,12 +77,12 @@ def plot_result(result: SimulationResult, folder, prefix: str = "", section_name
         paths.append(_save(fig, folder / f"{prefix}lyapunov.png"))
     if "alpha" in result.series:
         names = section_names or [f"section {i + 1}" for i in range(result["alpha"].shape[1])]
-        series_figure("angle_of_attack", result["alpha"], "α [deg]", "Angle of attack",
+        series_figure("angle_of_attack", result["alpha"], r"$\alpha$ [deg]", "Angle of attack",
                       180 / math.pi, legend=names)
         fig = _figure()
         ax = fig.add_subplot()
-        ax.plot(t, result["total_lift"], lw=1.0, label="Σ L_i")
-        ax.plot(t, result["total_drag"], lw=1.0, label="Σ D_i")
+        ax.plot(t, result["total_lift"], lw=1.0, label=r"$\sum L_i$")
+        ax.plot(t, result["total_drag"], lw=1.0, label=r"$\sum D_i$")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("force [N]")
         ax.set_title("Total lift and drag")
@@ -96,7 +96,7 @@ def plot_result(result: SimulationResult, folder, prefix: str = "", section_name
             for k, i in enumerate(active):
                 ax = fig.add_subplot(len(active), 1, k + 1)
                 ax.plot(t, result["lift"][:, i], lw=1.0, label=f"L ({names[i]})")
-                ax.plot(t, result["lift_hat"][:, i], lw=1.0, ls="--", label="estimated L̂")
+                ax.plot(t, result["lift_hat"][:, i], lw=1.0, ls="--", label=r"estimated $\hat L$")
                 ax.set_ylabel("[N]")
                 ax.grid(alpha=0.3)
                 ax.legend(fontsize=8, loc="upper right")
@@ -119,10 +119,10 @@ def plot_result(result: SimulationResult, folder, prefix: str = "", section_name
                 for j in range(block.shape[1]):
                     ax.plot(t, block[:, j], ls=style, lw=0.9,
                             label=f"{kind}[{j}]" if k == 0 else None)
-            ax.set_ylabel(f"Ω̃ {layout.section_names[i]}")
+            ax.set_ylabel(r"$\tilde\Omega$ " + layout.section_names[i])
             ax.grid(alpha=0.3)
         fig.axes[0].legend(fontsize=6, ncol=9, loc="upper right")
         fig.axes[-1].set_xlabel("t [s]")
-        fig.suptitle("Parameter errors Ω − Ω̂ (solid: lift, dotted: drag)")
+        fig.suptitle(r"Parameter errors $\Omega - \hat\Omega$ (solid: lift, dotted: drag)")
         paths.append(_save(fig, folder / f"{prefix}parameter_errors.png"))
     return paths

@@ -8,14 +8,16 @@ The "agree?" column applies the criterion stated in its row.
 from __future__ import annotations
 
 import datetime
+import json
 import math
 import shutil
 from pathlib import Path
 
 import numpy as np
 
-from .runner import run_experiment
-from .sim.result import atomic_write_text, run_info
+from .errors import ModelFileError
+from .runner import ExperimentRun, run_experiment
+from .sim.result import SimulationResult, atomic_write_text, run_info
 
 REL_TOL = 0.15  # numbers within 15 % count as agreeing (the thesis gives no uncertainty)
 
@@ -44,6 +46,11 @@ def _close(ours, thesis, tol=REL_TOL):
     if ours is None:
         return False
     return abs(ours - thesis) <= tol * abs(thesis)
+
+
+def _cell(text: str) -> str:
+    """Table-cell text: a literal ``|`` (as in ``|q̃|``) must not end the cell."""
+    return str(text).replace("|", "\\|")
 
 
 def _yes(flag: bool) -> str:
@@ -163,7 +170,8 @@ def _variant_rows(base, variants):
             except (KeyError, TypeError, IndexError):
                 value = None
             cells.append(value if isinstance(value, str) else _fmt(value))
-        out.append(f"| {name} | {change} | {m['status']} | " + " | ".join(cells) + " |")
+        out.append(f"| {name} | {_cell(change)} | {m['status']} | "
+                   + " | ".join(_cell(c) for c in cells) + " |")
     return out
 
 
@@ -181,16 +189,30 @@ FIGURES = (("e1", "lift_vs_estimate", "E1: lift and estimated lift on body 2 (th
            ("e4", "control_effort", "E4: Larus control effort (Fig. 3.27)"))
 
 
-def build_report(out: Path, docs: Path, duration=None, quick=False) -> int:
-    """Run everything, copy the figures to ``docs/figures/reproduction`` and write the page."""
+def _run_or_reuse(name, overrides, folder: Path, reuse: bool) -> ExperimentRun:
+    if reuse and (folder / "metrics.json").is_file():
+        try:
+            result = SimulationResult.load(folder)
+            metrics = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
+            return ExperimentRun(name, folder, result, metrics, sorted(folder.glob("*.png")))
+        except (ModelFileError, json.JSONDecodeError):
+            pass
+    return run_experiment(name, overrides, out_dir=folder)
+
+
+def build_report(out: Path, docs: Path, duration=None, quick=False, reuse=False) -> int:
+    """Run everything, copy the figures to ``docs/figures/reproduction`` and write the page.
+
+    With ``reuse``, runs already in ``out`` (with their metrics) are read instead of rerun.
+    """
     extra = [] if duration is None else [f"simulation.duration={duration}"]
-    runs = {name: run_experiment(name, extra, out_dir=out / name)
+    runs = {name: _run_or_reuse(name, extra, out / name, reuse)
             for name in ("e1", "e2", "e3", "e4")}
     variants = []
     if not quick:
         for name, overrides, change in VARIANTS:
-            variants.append((name, change, run_experiment("e3", overrides + extra,
-                                                          out_dir=out / name)))
+            variants.append((name, change, _run_or_reuse("e3", overrides + extra, out / name,
+                                                         reuse)))
     fig_dir = docs / "figures" / "reproduction"
     fig_dir.mkdir(parents=True, exist_ok=True)
     figure_lines = []
@@ -223,7 +245,7 @@ def build_report(out: Path, docs: Path, duration=None, quick=False) -> int:
         "| exp. | quantity | thesis | ours | agree? | criterion |",
         "|---|---|---|---|---|---|",
     ]
-    lines += [f"| {' | '.join(r)} |" for r in rows]
+    lines += ["| " + " | ".join(_cell(c) for c in r) + " |" for r in rows]
     lines += ["", "## Run summary", "", "| exp. | status | wall time [s] | real-time factor |",
               "|---|---|---|---|"]
     for name, run in runs.items():
