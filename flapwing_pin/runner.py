@@ -10,6 +10,7 @@ from pathlib import Path
 
 from .plots import plot_result
 from .sim.experiment import build_simulation, load_experiment
+from .sim.flight import flight_metrics
 from .sim.metrics import compute_metrics, write_metrics
 from .sim.result import SimulationResult
 
@@ -62,10 +63,15 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
     result = sim.run(progress=bar)
     if bar is not None and result.status != "ok":
         sys.stderr.write("\n")
-    result.save(folder)
     layout = getattr(sim.controller, "aero", None)
     layout = layout.layout if layout is not None else None
+    extra_metrics = {}
+    if sim.model.spec is not None and sim.model.spec.base == "floating" and result.t.size > 1:
+        extra_metrics, extra_series = flight_metrics(sim, result)
+        result.series.update(extra_series)
+    result.save(folder)
     metrics = compute_metrics(result, layout)
+    metrics.update(extra_metrics)
     write_metrics(metrics, folder)
     paths = []
     if figures and result.t.size > 1:

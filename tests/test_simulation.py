@@ -23,7 +23,7 @@ from flapwing_pin.sim import (
 from flapwing_pin.sim.experiment import build_simulation, list_experiments, load_experiment
 from flapwing_pin.sim.metrics import compute_metrics, settling_time
 
-EXPERIMENTS = ("e1", "e2", "e3", "e4", "e5", "e6")
+EXPERIMENTS = ("e1", "e2", "e3", "e4", "e5", "e6", "e7", "e8")
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)

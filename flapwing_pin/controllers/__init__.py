@@ -5,6 +5,7 @@ from .adaptive_inversion import AdaptiveInversion
 from .approximate_inversion import SWITCHING_MODES, ApproximateInversion
 from .base import Controller, ControlOutput, Reference
 from .computed_torque import ComputedTorque
+from .floating_base import FloatingBaseInversion
 
 __all__ = [
     "SWITCHING_MODES",
@@ -14,6 +15,7 @@ __all__ = [
     "ApproximateInversion",
     "ComputedTorque",
     "ControlOutput",
+    "FloatingBaseInversion",
     "Controller",
     "Reference",
 ]

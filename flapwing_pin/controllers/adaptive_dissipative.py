@@ -47,8 +47,9 @@ class AdaptiveDissipative(Controller):
     def __init__(self, model, aero: QuasiSteadyAero, Lambda, GD, GOmega,
                  update: str = "inverse", estimated=None):
         super().__init__(model)
-        if aero.model.nv != self.n:
-            raise FlapwingValueError(f"aero model has nv={aero.model.nv}, controller n={self.n}")
+        if aero.model is not model and aero.model.nv != model.nv:
+            raise FlapwingValueError(
+                f"aero model has nv={aero.model.nv}, the controller's model {model.nv}")
         self.aero = aero
         self.Lambda = as_spd_matrix(Lambda, self.n, "Lambda")
         self.GD = as_spd_matrix(GD, self.n, "GD")

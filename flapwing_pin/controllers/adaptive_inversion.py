@@ -37,8 +37,9 @@ class AdaptiveInversion(Controller):
 
     def __init__(self, model, aero: QuasiSteadyAero, G0, G1, gamma: float, estimated=None):
         super().__init__(model)
-        if aero.model.nv != self.n:
-            raise FlapwingValueError(f"aero model has nv={aero.model.nv}, controller n={self.n}")
+        if aero.model is not model and aero.model.nv != model.nv:
+            raise FlapwingValueError(
+                f"aero model has nv={aero.model.nv}, the controller's model {model.nv}")
         self.aero = aero
         self.G0 = as_spd_matrix(G0, self.n, "G0")
         self.G1 = as_spd_matrix(G1, self.n, "G1")
@@ -55,8 +56,7 @@ class AdaptiveInversion(Controller):
     def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None):
         """Eq. C3."""
         e, ed = errors(q, v, ref)
-        M, h = self.model.dynamics_terms(q, v)
-        Y = self.aero.regressor(self.aero.kinematics(q, v, t, check=False))
+        M, h, Y = self.joint_dynamics(t, q, v)
         minv_ed = np.linalg.solve(M, ed)
         tau = M @ (ref.a - self.G0 @ e - self.G1 @ ed) - Y @ omega_hat + h
         rate = np.where(self.estimated, Y.T @ minv_ed, 0.0) / self.gamma
@@ -66,6 +66,11 @@ class AdaptiveInversion(Controller):
             lyap += 0.5 * self.gamma * err @ err
         return ControlOutput(tau=tau, omega_rate=rate, lyapunov=float(lyap),
                              extras={"Y_omega_hat": Y @ omega_hat})
+
+    def joint_dynamics(self, t, q, v):
+        """``(M, h, Y)`` of the joint equations ``M q̈ + h = τ + Y Ω`` the law inverts."""
+        M, h = self.model.dynamics_terms(q, v)
+        return M, h, self.aero.regressor(self.aero.kinematics(q, v, t, check=False))
 
     def settings(self):
         """Gains."""

@@ -51,17 +51,19 @@ class Controller(ABC):
 
     #: Whether the law estimates Ω online.
     adaptive = False
+    #: Whether the law handles a floating base (unactuated base coordinates).
+    floating_base = False
 
     def __init__(self, model: RobotModel):
         if not isinstance(model, RobotModel):
             raise FlapwingTypeError(f"model must be a RobotModel, got {type(model).__name__}")
-        if model.floating:
+        if model.floating and not self.floating_base:
             raise FlapwingValueError(
                 f"{self.__class__.__name__} needs a fixed-base model (all coordinates actuated); "
-                f"load {model.name!r} with fixed_base=True, or use the floating-base controller"
+                f"load {model.name!r} with fixed_base=True, or use FloatingBaseInversion"
             )
         self.model = model
-        self.n = model.nv
+        self.n = model.n_joints
 
     @property
     def n_params(self) -> int:
@@ -108,8 +110,12 @@ class Controller(ABC):
 
 
 def errors(q, v, ref: Reference):
-    """Tracking errors ``q̃ = q − q_d`` and ``q̃̇ = q̇ − q̇_d``."""
-    return q - ref.q, v - ref.v
+    """Tracking errors ``q̃ = q − q_d`` and ``q̃̇ = q̇ − q̇_d`` of the joint coordinates.
+
+    The joints are the last entries of ``q`` and ``v`` (all of them on a fixed base).
+    """
+    n = ref.q.size
+    return q[-n:] - ref.q, v[-n:] - ref.v
 
 
 def estimate_mask(estimated, size: int) -> np.ndarray:

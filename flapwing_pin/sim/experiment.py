@@ -32,10 +32,12 @@ from ..controllers import (
     AdaptiveInversion,
     ApproximateInversion,
     ComputedTorque,
+    FloatingBaseInversion,
 )
 from ..errors import FlapwingValueError, ModelFileError
 from ..model import load_prototype
 from ..spec import load_spec
+from .flight import body_pose, flapping_trajectory
 from .plant import Plant
 from .simulator import Simulation, SimulationSettings
 from .trajectory import SinusoidTrajectory, thesis_flapping
@@ -50,6 +52,9 @@ LAWS = ("computed_torque", "approximate_inversion", "adaptive_inversion",
         "adaptive_dissipative")
 TRUTHS = ("thesis", "zero", "stall")
 SECTION_FRAMES = ("physical", "thesis_literal")
+# fixed: a fixed-base prototype; mounted: a floating prototype held in a wind tunnel;
+# free_flight: a floating prototype under gravity and aerodynamics.
+MODES = ("fixed", "mounted", "free_flight")
 # The link-to-B rotation the thesis prints for every Daedalus section (Section 3.3.2), read as
 # v_B = R v_link. With the digest's conventions it gives β = ±90° at rest in the wind
 # (docs/aero.md); offered only to measure what the ruling changes.
@@ -170,6 +175,10 @@ def _trajectory(cfg: dict, model):
         lag = names.index(str(t.get("lag_joint", "theta3")))
         return thesis_flapping(model.n_joints, math.radians(float(t.get("amplitude_deg", 15.0))),
                                omega, flap, lag)
+    if kind == "icarus_flapping":
+        return flapping_trajectory(model, math.radians(float(t.get("amplitude_deg", 20.0))),
+                                   float(t.get("frequency_hz", 3.8)),
+                                   math.radians(float(t.get("twist_deg", 0.0))))
     if kind == "sinusoid":
         return SinusoidTrajectory(np.radians(t["offsets_deg"]), np.radians(t["amplitudes_deg"]),
                                   np.radians(t["phases_deg"]), omega)
@@ -190,8 +199,12 @@ def build_simulation(cfg: dict) -> Simulation:
         spec = dataclasses.replace(spec, sections=tuple(
             dataclasses.replace(sec, rotation=tuple(map(tuple, THESIS_LITERAL_B.T)))
             for sec in spec.sections))
-    model = load_prototype(spec, fixed_base=True) if spec.base == "floating" else load_prototype(
-        spec)
+    mode = check_choice(str(cfg.get("mode", "mounted" if spec.base == "floating" else "fixed")),
+                        MODES, "mode")
+    if mode in ("free_flight",) and spec.base != "floating":
+        raise FlapwingValueError(f"free flight needs a floating prototype, not {spec.name!r}")
+    model = load_prototype(spec, fixed_base=mode != "free_flight") if spec.base == "floating" \
+        else load_prototype(spec)
     wind = aero_cfg.get("wind", [0.0, -5.0, 0.0])
     rho = float(aero_cfg.get("rho", 1.2))
     basis = _basis(aero_cfg)
@@ -221,8 +234,9 @@ def build_simulation(cfg: dict) -> Simulation:
     else:
         mask = _estimate_mask(aero.layout, c.get("estimate", ["D", "L"]))
         if law == "adaptive_inversion":
-            controller = AdaptiveInversion(model, aero, c.get("G0", 50.0), c.get("G1", 50.0),
-                                           float(c.get("gamma", 100.0)), estimated=mask)
+            cls = FloatingBaseInversion if model.floating else AdaptiveInversion
+            controller = cls(model, aero, c.get("G0", 50.0), c.get("G1", 50.0),
+                             float(c.get("gamma", 100.0)), estimated=mask)
         else:
             controller = AdaptiveDissipative(model, aero, c.get("Lambda", 1.0), c.get("GD", 1.0),
                                              c.get("GOmega", 50.0),
@@ -245,7 +259,18 @@ def build_simulation(cfg: dict) -> Simulation:
         stop_at_joint_limits=bool(s.get("stop_at_joint_limits", True)),
     )
     q0 = np.radians(s["q0_deg"]) if "q0_deg" in s else None
-    sim = Simulation(plant, controller, _trajectory(cfg, model), settings, q0=q0,
+    v0 = None
+    if spec.base == "floating":
+        joints = model.home()[-model.n_joints:] if q0 is None else q0
+        if model.floating:
+            body = cfg.get("body", {})
+            q0 = np.concatenate([body_pose(math.radians(float(body.get("pitch_deg", 0.0))),
+                                           body.get("position", (0.0, 0.0, 0.0))), joints])
+            v0 = np.concatenate([np.asarray(body.get("velocity", (0.0,) * 6), dtype=float),
+                                 np.zeros(model.n_joints)])
+        else:
+            q0 = joints
+    sim = Simulation(plant, controller, _trajectory(cfg, model), settings, q0=q0, v0=v0,
                      omega0=omega0, omega_true=omega_true)
     sim.experiment = cfg
     return sim

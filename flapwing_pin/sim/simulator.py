@@ -101,12 +101,13 @@ class Simulation:
         self.settings = settings or SimulationSettings()
         model = plant.model
         self.model = model
-        if controller.n != model.n_joints or model.floating:
+        if controller.n != model.n_joints:
             raise FlapwingValueError(
-                f"controller acts on {controller.n} coordinates, the plant has "
-                f"{model.n_joints} actuated joints on a {'floating' if model.floating else 'fixed'}"
-                " base; fixed-base plants only"
-            )
+                f"controller acts on {controller.n} joints, the plant has {model.n_joints}")
+        if model.floating and not controller.floating_base:
+            raise FlapwingValueError(
+                f"{type(controller).__name__} cannot control a floating base; use "
+                "FloatingBaseInversion or mount the model (fixed_base=True)")
         if trajectory.n != model.n_joints:
             raise FlapwingValueError(
                 f"trajectory has {trajectory.n} joints, the plant {model.n_joints}"

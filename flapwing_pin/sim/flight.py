@@ -1,0 +1,296 @@
+"""Icarus in the wind tunnel and in free flight: mount loads, stroke averages, sweeps, trim.
+
+Wind tunnel (docs/icarus.md eq. I4). With the body held at rest, the base rows of the
+floating-base equations give the wrench the mount applies to the body::
+
+    W_mount = M_bj q̈_j + h_b(q, q̇) − Q_{a,b},
+
+in body axes at the body origin (``h_b`` holds the weight). Over a periodic stroke the inertial
+terms average out, so the stroke-mean mount wrench is ``−(mean aerodynamic wrench) + weight``.
+
+Prescribed kinematics. The sweeps and the trim search evaluate the quasi-steady loads along
+the desired joint motion (the limit of perfect tracking), without integrating the dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..aero.coefficients import CoefficientModel
+from ..aero.quasi_steady import QuasiSteadyAero
+from ..errors import FlapwingValueError
+from ..model import RobotModel
+from .trajectory import SinusoidTrajectory
+
+
+def body_pose(pitch: float = 0.0, position=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Free-flyer configuration head ``(p, quat_xyzw)`` of a body pitched by ``pitch`` [rad]
+    about its y axis (nose up for positive pitch with y to the left)."""
+    half = -0.5 * pitch  # nose up = rotation about −y for x forward, z up
+    return np.array([*position, 0.0, math.sin(half), 0.0, math.cos(half)])
+
+
+def mount_wrench(free: RobotModel, q_joints, v_joints, a_joints, q_a=None,
+                 pitch: float = 0.0) -> np.ndarray:
+    """Wrench (force, moment) the mount applies to the resting body, in body axes (eq. I4).
+
+    Parameters
+    ----------
+    free
+        The floating model.
+    q_joints, v_joints, a_joints
+        Joint positions, velocities, accelerations.
+    q_a
+        Aerodynamic generalised force of the floating model (length ``free.nv``), or None.
+    pitch
+        Body pitch of the mount [rad].
+    """
+    if not free.floating:
+        raise FlapwingValueError("mount_wrench needs the floating model of the prototype")
+    q = np.concatenate([body_pose(pitch), q_joints])
+    v = np.concatenate([np.zeros(6), v_joints])
+    mass, bias = free.dynamics_terms(q, v)
+    wrench = mass[:6, 6:] @ a_joints + bias[:6]
+    if q_a is not None:
+        wrench = wrench - q_a[:6]
+    return wrench
+
+
+@dataclass(frozen=True)
+class StrokeLoads:
+    """Stroke-averaged loads on the mounted body, body axes [N, N m]."""
+
+    amplitude: float  # [rad] flapping amplitude of θ1
+    frequency: float  # [Hz]
+    pitch: float  # [rad] body pitch
+    aero_force: np.ndarray  # mean Σ F_i
+    aero_moment: np.ndarray  # mean Σ r_i × F_i about the body origin
+    mount_force: np.ndarray  # mean mount force
+    mount_moment: np.ndarray  # mean mount moment
+
+    @property
+    def lift(self) -> float:
+        """Mean aerodynamic force along +z (up) [N]."""
+        return float(self.aero_force[2])
+
+    @property
+    def thrust(self) -> float:
+        """Mean aerodynamic force along +x (forward) [N]."""
+        return float(self.aero_force[0])
+
+    @property
+    def pitching_moment(self) -> float:
+        """Mean aerodynamic moment about +y [N m]."""
+        return float(self.aero_moment[1])
+
+    @property
+    def rolling_moment(self) -> float:
+        """Mean aerodynamic moment about +x [N m]."""
+        return float(self.aero_moment[0])
+
+    @property
+    def yawing_moment(self) -> float:
+        """Mean aerodynamic moment about +z [N m]."""
+        return float(self.aero_moment[2])
+
+
+def flapping_trajectory(model: RobotModel, amplitude: float, frequency: float,
+                        twist: float = 0.0) -> SinusoidTrajectory:
+    """θ1 = A sin(2π f t) about the home pose; both wings' twist joints offset by ``twist``."""
+    home = model.home()[-model.n_joints:].copy()
+    names = list(model.joint_names)
+    for joint in ("theta4", "theta6"):
+        if joint in names:
+            home[names.index(joint)] += twist
+    amps = np.zeros(model.n_joints)
+    amps[names.index("theta1")] = amplitude
+    return SinusoidTrajectory(home, amps, np.zeros(model.n_joints), 2 * math.pi * frequency)
+
+
+def prescribed_loads(free: RobotModel, aero: QuasiSteadyAero, coefficients: CoefficientModel,
+                     amplitude: float, frequency: float, pitch: float = 0.0, twist: float = 0.0,
+                     samples: int = 120, strokes: int = 1) -> StrokeLoads:
+    """Stroke-averaged loads with the joints following the flapping law exactly.
+
+    ``aero`` must be built on ``free`` (the floating model); the body rests at ``pitch``.
+    """
+    if aero.model is not free:
+        raise FlapwingValueError("aero must be built on the floating model passed as free")
+    if not (frequency > 0 and amplitude >= 0):
+        raise FlapwingValueError(f"need frequency > 0 and amplitude >= 0, got {frequency}, "
+                                 f"{amplitude}")
+    traj = flapping_trajectory(free, amplitude, frequency, twist)
+    period = strokes / frequency
+    times = (np.arange(samples * strokes) + 0.5) * period / (samples * strokes)
+    head = body_pose(pitch)
+    f_aero = np.zeros(3)
+    m_aero = np.zeros(3)
+    w_mount = np.zeros(6)
+    for t in times:
+        ref = traj(t)
+        q = np.concatenate([head, ref.q])
+        v = np.concatenate([np.zeros(6), ref.v])
+        state = aero.kinematics(q, v, t, check=False)
+        forces = aero.forces(state, coefficients)
+        rot = free.frame_placement(q, free.spec.root_link)[:3, :3]
+        force_b = forces.force @ rot  # rows: Rᵀ F
+        arms_b = (state.positions - q[:3]) @ rot
+        f_aero += force_b.sum(axis=0)
+        m_aero += np.cross(arms_b, force_b).sum(axis=0)
+        w_mount += mount_wrench(free, ref.q, ref.v, ref.a,
+                                aero.generalized_force(state, forces), pitch)
+    k = len(times)
+    return StrokeLoads(amplitude, frequency, pitch, f_aero / k, m_aero / k, w_mount[:3] / k,
+                       w_mount[3:] / k)
+
+
+def sweep(free, aero, coefficients, amplitudes, frequencies, pitch=0.0, twist=0.0,
+          samples=120) -> dict:
+    """Stroke-mean lift, thrust and moments over a grid of amplitudes [rad] × frequencies [Hz]."""
+    shape = (len(amplitudes), len(frequencies))
+    out = {k: np.zeros(shape) for k in ("lift", "thrust", "pitching", "rolling", "yawing")}
+    for i, amp in enumerate(amplitudes):
+        for j, freq in enumerate(frequencies):
+            loads = prescribed_loads(free, aero, coefficients, amp, freq, pitch, twist, samples)
+            out["lift"][i, j] = loads.lift
+            out["thrust"][i, j] = loads.thrust
+            out["pitching"][i, j] = loads.pitching_moment
+            out["rolling"][i, j] = loads.rolling_moment
+            out["yawing"][i, j] = loads.yawing_moment
+    out["amplitudes"] = np.asarray(amplitudes)
+    out["frequencies"] = np.asarray(frequencies)
+    return out
+
+
+@dataclass(frozen=True)
+class TrimResult:
+    """Outcome of :func:`trim_search`."""
+
+    found: bool
+    amplitude: float  # [rad]
+    frequency: float  # [Hz]
+    pitch: float  # [rad]
+    twist: float  # [rad]
+    residual: np.ndarray  # world (x, z) force imbalance over weight
+    loads: StrokeLoads
+    message: str
+
+
+def trim_search(free, aero, coefficients, bounds=None, tolerance=0.02, samples=60,
+                starts=((0.5, 3.8, 0.1, 0.1), (0.3, 5.0, 0.0, 0.2), (0.8, 3.0, 0.2, -0.1)),
+                ) -> TrimResult:
+    """Flapping amplitude, frequency, wing twist and body pitch balancing weight and drag.
+
+    Solves ``mean F_x = 0`` and ``mean F_z = W`` (world axes, body at rest in the tunnel wind)
+    by bounded least squares from a few starts. The moment balance is reported, not imposed.
+    ``found`` is True when both residuals are within ``tolerance`` of the weight.
+    """
+    weight = free.spec.mass * -free.spec.gravity[2]
+    lower, upper = bounds or ((math.radians(5), 1.0, math.radians(-30), math.radians(-30)),
+                              (math.radians(60), 8.0, math.radians(30), math.radians(30)))
+
+    def residual(x):
+        amp, freq, pitch, twist = x
+        loads = prescribed_loads(free, aero, coefficients, amp, freq, pitch, twist, samples)
+        rot = free.frame_placement(np.concatenate([body_pose(pitch), free.home()[7:]]),
+                                   free.spec.root_link)[:3, :3]
+        world = rot @ loads.aero_force
+        return np.array([world[0], world[2] - weight]) / weight
+
+    best = None
+    for start in starts:
+        sol = least_squares(residual, np.clip(start, lower, upper), bounds=(lower, upper),
+                            xtol=1e-6, ftol=1e-8, max_nfev=60)
+        if best is None or sol.cost < best.cost:
+            best = sol
+    amp, freq, pitch, twist = best.x
+    loads = prescribed_loads(free, aero, coefficients, amp, freq, pitch, twist, samples)
+    found = bool(np.all(np.abs(best.fun) <= tolerance))
+    msg = ("trim found" if found else
+           f"no trim within the bounds: best force imbalance {np.abs(best.fun).max():.3g} W")
+    return TrimResult(found, float(amp), float(freq), float(pitch), float(twist),
+                      best.fun.copy(), loads, msg)
+
+
+def roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw [rad] (Z-Y-X Euler angles) of unit quaternions ``(..., 4)`` xyzw.
+
+    Pitch is positive nose up (about −y), matching :func:`body_pose`.
+    """
+    x, y, z, w = np.moveaxis(np.asarray(quat, dtype=float), -1, 0)
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = -np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def mounted_loads(sim, result):
+    """Mount and aerodynamic wrenches (body axes, body origin) at every logged sample of a
+    wind-tunnel run: ``(mount (T, 6), aero (T, 6))``."""
+    from ..model import load_prototype
+
+    mounted = sim.model
+    free = load_prototype(mounted.spec)
+    plant_aero = sim.plant.aero
+    aero = QuasiSteadyAero(free, plant_aero.sections, rho=plant_aero.rho, wind=plant_aero.wind,
+                           basis=plant_aero.basis)
+    head = body_pose(0.0)
+    mount = np.empty((result.t.size, 6))
+    aero_w = np.empty((result.t.size, 6))
+    for k, t in enumerate(result.t):
+        qj, vj, tau = result["q"][k], result["v"][k], result["tau"][k]
+        acc = sim.plant.step(t, qj, vj, tau).acceleration
+        q = np.concatenate([head, qj])
+        v = np.concatenate([np.zeros(6), vj])
+        state = aero.kinematics(q, v, t, check=False)
+        forces = aero.forces(state, sim.plant.coefficients)
+        mount[k] = mount_wrench(free, qj, vj, acc, aero.generalized_force(state, forces))
+        force, moment = aero.wrench_about(state, forces, q[:3])
+        aero_w[k] = np.concatenate([force, moment])
+    return mount, aero_w
+
+
+def stroke_window(t: np.ndarray, frequency: float) -> np.ndarray:
+    """Mask of the whole strokes in the second half of the run (at least one stroke)."""
+    period = 1.0 / frequency
+    strokes = max(1, int((t[-1] / 2) // period))
+    return t >= t[-1] - strokes * period - 1e-12
+
+
+def flight_metrics(sim, result) -> tuple[dict, dict]:
+    """Icarus metrics and extra series: stroke-mean loads (mounted) or body motion (free)."""
+    freq = sim.trajectory.omega / (2 * math.pi) if hasattr(sim.trajectory, "omega") else None
+    metrics, series = {}, {}
+    if not sim.model.floating:
+        mount, aero_w = mounted_loads(sim, result)
+        series = {"mount_wrench": mount, "aero_wrench": aero_w}
+        window = stroke_window(result.t, freq) if freq else np.ones(result.t.size, bool)
+        mean_aero, mean_mount = aero_w[window].mean(axis=0), mount[window].mean(axis=0)
+        metrics["stroke_mean"] = {
+            "strokes": round(float(result.t[window][-1] - result.t[window][0]) * (freq or 0)),
+            "lift_N": float(mean_aero[2]), "thrust_N": float(mean_aero[0]),
+            "rolling_moment_Nm": float(mean_aero[3]), "pitching_moment_Nm": float(mean_aero[4]),
+            "yawing_moment_Nm": float(mean_aero[5]),
+            "mount_force_N": mean_mount[:3].tolist(), "mount_moment_Nm": mean_mount[3:].tolist(),
+            "weight_N": float(sim.model.spec.mass * -sim.model.spec.gravity[2]),
+        }
+    else:
+        q, v = result["q"], result["v"]
+        rpy = roll_pitch_yaw(q[:, 3:7])
+        x, z = q[:, 3], q[:, 5]
+        # Roll and yaw tilt the body's y axis out of the world's; pitch alone does not (and
+        # Euler angles are singular when a tumbling body pitches through ±90°).
+        lateral_tilt = np.degrees(np.arccos(np.clip(1 - 2 * (x * x + z * z), -1.0, 1.0)))
+        series = {"body_rpy": rpy}
+        metrics["body"] = {
+            "final_position_m": q[-1, :3].tolist(),
+            "final_velocity_body_m_s": v[-1, :3].tolist(),
+            "final_pitch_deg": float(np.degrees(rpy[-1, 1])),
+            "max_roll_yaw_tilt_deg": float(lateral_tilt.max()),
+            "max_abs_lateral_m": float(np.abs(q[:, 1]).max()),
+        }
+    return metrics, series
