@@ -103,6 +103,38 @@ def plot_result(result: SimulationResult, folder, prefix: str = "", section_name
             ax.set_xlabel("t [s]")
             fig.suptitle("Lift and estimated lift")
             paths.append(_save(fig, folder / f"{prefix}lift_vs_estimate.png"))
+    if "mount_wrench" in result.series:
+        fig = _figure(rows=2, height=2.8)
+        labels_f, labels_m = ("x (thrust)", "y", "z (lift)"), ("x (roll)", "y (pitch)", "z (yaw)")
+        for row, (sl, labels_k, unit) in enumerate(((slice(0, 3), labels_f, "N"),
+                                                   (slice(3, 6), labels_m, "N m"))):
+            ax = fig.add_subplot(2, 1, row + 1)
+            for k, lab in enumerate(labels_k):
+                ax.plot(t, result["aero_wrench"][:, sl][:, k], lw=1.0, label=f"aero {lab}")
+            ax.plot(t, result["mount_wrench"][:, sl][:, 2 if row == 0 else 1], lw=1.0, ls="--",
+                    label="mount z" if row == 0 else "mount y")
+            ax.set_ylabel(f"[{unit}]")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, ncol=4, loc="upper right")
+        fig.axes[-1].set_xlabel("t [s]")
+        fig.suptitle("Wind tunnel: aerodynamic and mount loads (body axes)")
+        paths.append(_save(fig, folder / f"{prefix}mount_loads.png"))
+    if "body_rpy" in result.series:
+        fig = _figure(rows=3, height=2.4)
+        q, v = result["q"], result["v"]
+        for row, (data, names_k, ylabel, scale) in enumerate((
+                (q[:, :3], ("x", "y", "z"), "position [m]", 1.0),
+                (result["body_rpy"], ("roll", "pitch", "yaw"), "attitude [deg]", 180 / math.pi),
+                (v[:, :3], ("u", "v", "w"), "velocity, body axes [m/s]", 1.0))):
+            ax = fig.add_subplot(3, 1, row + 1)
+            for k, lab in enumerate(names_k):
+                ax.plot(t, data[:, k] * scale, lw=1.0, label=lab)
+            ax.set_ylabel(ylabel)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, ncol=3, loc="upper right")
+        fig.axes[-1].set_xlabel("t [s]")
+        fig.suptitle("Free flight: body motion")
+        paths.append(_save(fig, folder / f"{prefix}body_motion.png"))
     omega_true = result.config.get("omega_true")
     if "omega_hat" in result.series and omega_true is not None and layout is not None:
         err = np.asarray(omega_true) - result["omega_hat"]

@@ -7,6 +7,8 @@ import math
 import os
 import re
 import subprocess
+import threading
+import time
 import urllib.request
 from pathlib import Path
 
@@ -38,6 +40,9 @@ E3_DURATION = 0.4  # [s] simulated
 FPS = 30
 # XML namespace names in three.js (document.createElementNS): identifiers, never fetched.
 NAMESPACE_URLS = {"http://www.w3.org/1999/xhtml", "http://www.w3.org/2000/svg"}
+# meshcat's Viewer.connect() template for its own server's websocket: the page's own host, and
+# never called by a static page (it only runs the embedded commands).
+SAME_ORIGIN_URLS = {"ws://${location.host}"}
 
 
 # -- fixtures --------------------------------------------------------------------------------
@@ -145,7 +150,7 @@ def test_live_server_listens_on_loopback_only():
         pid = v.server_pid
     assert v.closed
     assert not listening_addresses(web, _proc_tables())
-    assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text()
+    assert not _alive(pid)
 
 
 def test_server_exits_cleanly_on_stop():
@@ -153,6 +158,26 @@ def test_server_exits_cleanly_on_stop():
     assert server.running
     assert server.stop() == 0
     assert not server.running
+
+
+def test_server_stops_when_its_parent_dies():
+    code = ("from flapwing_pin.viewer.server import start_server; import os; "
+            "print(start_server().pid, flush=True); os._exit(0)")
+    done = subprocess.run([os.sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, check=True)
+    pid = int(done.stdout.strip())
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and _alive(pid):
+        time.sleep(0.1)
+    assert not _alive(pid), f"server {pid} outlived its parent"
+
+
+def _alive(pid: int) -> bool:
+    status = Path(f"/proc/{pid}/status")
+    try:
+        return "zombie" not in status.read_text()
+    except FileNotFoundError:
+        return False
 
 
 def test_viewer_connects_to_a_running_server_and_leaves_it_running():
@@ -239,7 +264,7 @@ def test_arrow_pose_points_along_the_vector(rng):
 def external_urls(html: str) -> list:
     """URLs in ``html`` that a browser could fetch from another host."""
     bad = [u for u in re.findall(r"""(?:https?|wss?|ftp):\/\/[^\s"'`)<>\\]*""", html)
-           if u not in NAMESPACE_URLS]
+           if u not in NAMESPACE_URLS and u not in SAME_ORIGIN_URLS]
     for value in re.findall(r"""(?:src|href)\s*=\s*["']([^"']*)["']""", html, flags=re.I):
         if value and not value.startswith(("data:", "#", "blob:")):
             bad.append(value)
@@ -259,6 +284,8 @@ def test_exported_html_references_no_other_host(e3_html):
     html = e3_html.read_text(encoding="utf-8")
     assert html.lstrip().lower().startswith("<!doctype html>")
     assert external_urls(html) == []
+    # The page replays its embedded commands; it never opens a websocket to a server.
+    assert ".connect(" not in html.split("new MeshCat.Viewer(", 1)[1]
     assert "<title>flapwing_pin: daedalus" in html
 
 
@@ -368,7 +395,12 @@ def test_live_viewer_renders_in_chromium():
     model = fp.load_prototype("icarus")
     with Viewer(model) as v:
         v.show_frames(True)
+        waiting = threading.Thread(target=v.wait_for_browser, daemon=True)
+        waiting.start()
         shot = screenshot(v.url, ARTIFACTS / "viewer_live_icarus.png", budget_ms=3000)
+        waiting.join(timeout=10)
+        assert not waiting.is_alive(), "wait_for_browser did not see Chromium connect"
+        v.show(model.home())  # the server still answers after a "wait"
     assert _drawn_mask(shot).sum() > 0.02 * _drawn_mask(shot).size
     assert _panel_pixels(shot) > 2000
 
@@ -392,8 +424,8 @@ def test_screenshot_script_writes_a_png(e3_dir, tmp_path, capsys):
 # -- commands and bad input ------------------------------------------------------------------
 
 def test_view_main_draws_and_stops_its_server(capsys):
-    assert view_main("larus", [10.0, 20.0, 0.0][: fp.load_prototype("larus").n_joints],
-                     frames=True, no_wait=True) == 0
+    angles = [10.0 * (k + 1) for k in range(fp.load_prototype("larus").n_joints)]
+    assert view_main("larus", angles, frames=True, no_wait=True) == 0
     url = capsys.readouterr().out.strip().rsplit(" ", 1)[1]
     port = int(re.search(r":(\d+)/", url).group(1))
     assert not listening_addresses(port, _proc_tables())
@@ -409,8 +441,6 @@ def test_play_main_replays_and_export_main_writes_next_to_the_result(e3_dir, cap
 
 
 def test_play_streams_in_scaled_real_time(viewer, e3_dir):
-    import time
-
     start = time.monotonic()
     shown = viewer.play(e3_dir, speed=2.0, fps=20)
     elapsed = time.monotonic() - start
@@ -465,6 +495,6 @@ def test_result_that_does_not_fit_its_prototype_is_a_clear_error():
 
 
 def test_server_module_runs_as_a_script():
-    done = subprocess.run([os.sys.executable, "-m", "flapwing_pin.viewer.server", "--help"],
+    done = subprocess.run([os.sys.executable, "-m", "flapwing_pin.viewer", "--help"],
                           capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 0 and "127.0.0.1" in done.stdout

@@ -171,8 +171,10 @@ def _trajectory(cfg: dict, model):
     omega = float(t["omega"]) if "omega" in t else 2 * math.pi * float(t.get("frequency_hz", 3))
     if kind == "thesis_flapping":
         names = list(model.joint_names)
-        flap = names.index(str(t.get("flap_joint", "theta2")))
-        lag = names.index(str(t.get("lag_joint", "theta3")))
+        flap, lag = (str(t.get("flap_joint", "theta2")), str(t.get("lag_joint", "theta3")))
+        for joint in (flap, lag):
+            check_choice(joint, names, f"trajectory joint of {model.name}")
+        flap, lag = names.index(flap), names.index(lag)
         return thesis_flapping(model.n_joints, math.radians(float(t.get("amplitude_deg", 15.0))),
                                omega, flap, lag)
     if kind == "icarus_flapping":

@@ -28,8 +28,10 @@ from .trajectory import SinusoidTrajectory
 
 
 def body_pose(pitch: float = 0.0, position=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """Free-flyer configuration head ``(p, quat_xyzw)`` of a body pitched by ``pitch`` [rad]
-    about its y axis (nose up for positive pitch with y to the left)."""
+    """Free-flyer configuration head ``(p, quat_xyzw)`` of a pitched body.
+
+    ``pitch`` [rad] turns the body about its y axis, nose up when positive (y points left).
+    """
     half = -0.5 * pitch  # nose up = rotation about −y for x forward, z up
     return np.array([*position, 0.0, math.sin(half), 0.0, math.cos(half)])
 
@@ -229,8 +231,10 @@ def roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
 
 
 def mounted_loads(sim, result):
-    """Mount and aerodynamic wrenches (body axes, body origin) at every logged sample of a
-    wind-tunnel run: ``(mount (T, 6), aero (T, 6))``."""
+    """Mount and aerodynamic wrenches of a wind-tunnel run.
+
+    Body axes at the body origin, at every logged sample: ``(mount (T, 6), aero (T, 6))``.
+    """
     from ..model import load_prototype
 
     mounted = sim.model

@@ -24,6 +24,7 @@ from ..errors import FlapwingValueError, ModelFileError
 RESULT_JSON = "result.json"
 RESULT_NPZ = "result.npz"
 STATUSES = ("ok", "diverged", "interrupted")
+_FILE_MODE = 0o644  # mkstemp creates 0600 files; results are meant to be shared
 
 
 @dataclass
@@ -122,6 +123,7 @@ def atomic_write_text(path: Path, text: str) -> None:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, _FILE_MODE)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -137,6 +139,7 @@ def atomic_write_npz(path: Path, arrays: dict) -> None:
             np.savez_compressed(fh, **arrays)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, _FILE_MODE)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -4,7 +4,7 @@ meshcat's own server (``python -m meshcat.servers.zmqserver``, which ``meshcat.V
 starts) puts ``127.0.0.1`` in its URL but binds its web port on every interface
 (shared/spec/pinocchio-notes.md). :class:`LoopbackBridge` is meshcat's bridge with the web
 port bound to ``127.0.0.1`` as well as the ZeroMQ port; :func:`start_server` runs it in a child
-process (``python -m flapwing_pin.viewer.server``) and :class:`ServerProcess` stops it.
+process (``python -m flapwing_pin.viewer``) and :class:`ServerProcess` stops it.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from ..errors import FlapwingError
 
 LOOPBACK = "127.0.0.1"
 START_TIMEOUT = 30.0  # [s] for the child to bind its ports and print its URLs
+PARENT_POLL_MS = 1000  # [ms] between two checks that the parent is still alive
 
 
 class ViewerServerError(FlapwingError, RuntimeError):
@@ -78,7 +79,8 @@ def start_server(web_port: int | None = None, timeout: float = START_TIMEOUT) ->
     ViewerServerError
         If the child exits or stays silent for ``timeout`` seconds.
     """
-    args = [sys.executable, "-u", "-m", "flapwing_pin.viewer.server"]
+    args = [sys.executable, "-u", "-m", "flapwing_pin.viewer",
+            "--parent-pid", str(os.getpid())]
     if web_port is not None:
         args += ["--web-port", str(int(web_port))]
     log = tempfile.TemporaryFile(mode="w+b")
@@ -120,6 +122,7 @@ def _read_log(log) -> str:
 def _bridge_class():
     # Imported here: tornado and the bridge are needed in the server process only.
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
+    from tornado.websocket import WebSocketClosedError
 
     class LoopbackBridge(ZMQWebSocketBridge):
         """meshcat's ZeroMQ–WebSocket bridge with its web port bound to ``127.0.0.1`` only."""
@@ -137,22 +140,54 @@ def _bridge_class():
             app.listen = listen_on_loopback
             return app
 
+        def wait_for_websockets(self):
+            # meshcat answers "wait" on the raw socket from a timer, outside the stream's
+            # handler: the stream is not told, and the next request is never read. Answering
+            # through the stream keeps its event loop in step.
+            if self.websocket_pool:
+                self.zmq_stream.send(b"ok")
+            else:
+                self.ioloop.call_later(0.1, self.wait_for_websockets)
+
+        def forward_to_websockets(self, frames):
+            # tornado raises WebSocketClosedError for a websocket that is closing but whose
+            # close callback has not run yet; meshcat's own loop would then end the command
+            # without its ZeroMQ reply, and the client would hang.
+            _, _, data = frames
+            for websocket in list(self.websocket_pool):
+                try:
+                    websocket.write_message(data, binary=True)
+                except WebSocketClosedError:
+                    continue
+
     return LoopbackBridge
 
 
 def main(argv=None) -> int:
     """Run a loopback meshcat server until SIGTERM or SIGINT; print its URLs first."""
     parser = argparse.ArgumentParser(
-        prog="python -m flapwing_pin.viewer.server",
+        prog="python -m flapwing_pin.viewer",
         description="Serve the meshcat viewer on 127.0.0.1 only (web and ZeroMQ ports).",
     )
     parser.add_argument("--web-port", type=int, default=None,
                         help="web port (default: the first free one from 7000 on)")
+    parser.add_argument("--parent-pid", type=int, default=None,
+                        help="exit when this process (the one that started us) is gone")
     args = parser.parse_args(argv)
     bridge = _bridge_class()(port=args.web_port)
 
     def stop(signum, frame):
         bridge.ioloop.add_callback_from_signal(bridge.ioloop.stop)
+
+    if args.parent_pid is not None:
+        from tornado.ioloop import PeriodicCallback
+
+        def stop_if_orphaned():
+            # A parent killed without its cleanup (SIGKILL, SIGTERM) must not leave us running.
+            if os.getppid() != args.parent_pid:
+                bridge.ioloop.stop()
+
+        PeriodicCallback(stop_if_orphaned, PARENT_POLL_MS).start()
 
     # Installed before the URLs are printed: a parent may stop us as soon as it reads them.
     signal.signal(signal.SIGTERM, stop)
@@ -165,7 +200,3 @@ def main(argv=None) -> int:
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
     bridge.run()
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
