@@ -29,7 +29,7 @@ docs-figures: $(STAMP)
 	$(BIN)/python scripts/make_doc_figures.py
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_model.py
+	$(BIN)/python benchmarks/bench_sim.py
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info

@@ -96,9 +96,12 @@ class SplineTrajectory(Trajectory):
         self._times, self._points = times, points
 
     def __call__(self, t):
-        """Spline value and derivatives (held constant outside the waypoints)."""
-        t = float(np.clip(t, self._times[0], self._times[-1]))
+        """Spline value and derivatives; outside the waypoints the end pose is held at rest."""
         s = self._spline
+        if t <= self._times[0] or t >= self._times[-1]:
+            end = self._times[0] if t <= self._times[0] else self._times[-1]
+            zero = np.zeros(self.n)
+            return Reference(q=s(end), v=zero, a=zero)
         return Reference(q=s(t), v=s(t, 1), a=s(t, 2))
 
     def settings(self):
