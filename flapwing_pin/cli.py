@@ -1,6 +1,7 @@
 """The ``flapwing`` command line.
 
-Verbs: ``list``, ``info``, ``run``, ``report``, ``demo``, ``view``, ``play``, ``export-html``.
+Verbs: ``list``, ``info``, ``run``, ``report``, ``sweep``, ``demo``, ``view``, ``play``,
+``export-html``.
 Every verb has ``--help``. Errors are printed as one line and give exit status 2; a run that
 diverges gives exit status 1.
 """
@@ -135,6 +136,23 @@ def cmd_report(args) -> int:
                         quick=args.quick, reuse=args.reuse)
 
 
+def cmd_sweep(args) -> int:
+    """Run a sweep file's cases (serially or on Dask) into a table, with summary plots."""
+    from .sweep import load_sweep, run_sweep, summary_plots, swept_keys
+
+    cfg = load_sweep(args.file)
+    out = Path(args.out) if args.out else Path("out") / f"sweep_{cfg['name']}"
+    rows = run_sweep(cfg, out, workers=args.workers, scheduler=args.scheduler,
+                     progress=not args.quiet)
+    plots = summary_plots(rows, swept_keys(cfg), out)
+    counts = {}
+    for r in rows:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    print(f"{len(rows)} cases: " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())))
+    print(f"wrote {out / 'sweep.csv'} and {len(plots)} summary plots")
+    return 0
+
+
 def cmd_demo(args) -> int:
     """Run e3 end to end: metrics, figures and a browsable HTML animation in ``--out``."""
     from .runner import run_experiment
@@ -215,6 +233,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reuse", action="store_true",
                    help="read runs already in --out instead of rerunning them")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("sweep", help="run a sweep file's cases, in parallel on Dask")
+    p.add_argument("file", help="sweep file (.toml)")
+    p.add_argument("--out", help="output folder (default: out/sweep_<name>)")
+    p.add_argument("--workers", type=int, default=2,
+                   help="local Dask worker processes; 0 runs a plain loop (default: %(default)s)")
+    p.add_argument("--scheduler", help="address of an existing Dask scheduler")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("demo", help="run e3 with figures, metrics and an HTML animation")
     p.add_argument("--out", default="out", help="output folder (default: %(default)s)")

@@ -27,6 +27,7 @@ from ..aero.coefficients import (
     stall_coefficients,
 )
 from ..aero.quasi_steady import QuasiSteadyAero
+from ..aero.wind import wind_from_config
 from ..controllers import (
     AdaptiveDissipative,
     AdaptiveInversion,
@@ -156,6 +157,29 @@ def _truth(aero: QuasiSteadyAero, aero_cfg: dict):
     return BasisCoefficients(layout, omega), omega
 
 
+def uncertainty_factors(spec, cfg: dict):
+    """Per-link scale factors of the plant, drawn uniformly in ``[1 − δ, 1 + δ]`` (seeded).
+
+    ``cfg`` holds relative spreads ``mass``, ``length``, ``com``, ``inertia`` and a ``seed``;
+    ``None`` when every spread is zero (the plant is the nominal model).
+    """
+    keys = ("mass", "length", "com", "inertia")
+    unknown = set(cfg) - set(keys) - {"seed"}
+    if unknown:
+        raise FlapwingValueError(f"unknown uncertainty keys {sorted(unknown)}; expected "
+                                 f"{list(keys)} and seed")
+    spreads = {k: float(cfg.get(k, 0.0)) for k in keys}
+    for k, d in spreads.items():
+        if not (0.0 <= d < 1.0):
+            raise FlapwingValueError(f"uncertainty.{k} must be in [0, 1), got {d}")
+    if not any(spreads.values()):
+        return None
+    rng = np.random.default_rng(int(cfg.get("seed", 0)))
+    names = [link.name for link in spec.links]
+    return {k: {n: float(rng.uniform(1.0 - d, 1.0 + d)) for n in names}
+            for k, d in spreads.items()}
+
+
 def _estimate_mask(layout: OmegaLayout, kinds) -> np.ndarray:
     mask = np.zeros(layout.size, dtype=bool)
     for kind in kinds:
@@ -207,13 +231,22 @@ def build_simulation(cfg: dict) -> Simulation:
         raise FlapwingValueError(f"free flight needs a floating prototype, not {spec.name!r}")
     model = load_prototype(spec, fixed_base=mode != "free_flight") if spec.base == "floating" \
         else load_prototype(spec)
-    wind = aero_cfg.get("wind", [0.0, -5.0, 0.0])
+    duration = float(cfg.get("simulation", {}).get("duration", 10.0))
+    wind = wind_from_config(aero_cfg.get("wind"), duration=duration + 1.0)
     rho = float(aero_cfg.get("rho", 1.2))
     basis = _basis(aero_cfg)
     aero = QuasiSteadyAero(model, rho=rho, wind=wind, basis=basis)
-    truth, omega_true = _truth(aero, aero_cfg)
+    # The plant may differ from the model the controller knows (parameter uncertainty).
+    plant_model, plant_aero = model, aero
+    factors = uncertainty_factors(spec, cfg.get("uncertainty", {}))
+    if factors is not None:
+        plant_spec = spec.scaled(**factors)
+        plant_model = (load_prototype(plant_spec, fixed_base=not model.floating)
+                       if spec.base == "floating" else load_prototype(plant_spec))
+        plant_aero = QuasiSteadyAero(plant_model, rho=rho, wind=wind, basis=basis)
+    truth, omega_true = _truth(plant_aero, aero_cfg)
     plant_cfg = cfg.get("plant", {})
-    plant = Plant(model, aero, truth, torque_limit=plant_cfg.get("torque_limit"))
+    plant = Plant(plant_model, plant_aero, truth, torque_limit=plant_cfg.get("torque_limit"))
 
     c = cfg.get("controller", {})
     law = check_choice(str(c.get("law", "adaptive_dissipative")), LAWS, "control law")
@@ -272,7 +305,11 @@ def build_simulation(cfg: dict) -> Simulation:
                                  np.zeros(model.n_joints)])
         else:
             q0 = joints
+    noise = cfg.get("noise", {})
     sim = Simulation(plant, controller, _trajectory(cfg, model), settings, q0=q0, v0=v0,
-                     omega0=omega0, omega_true=omega_true)
+                     omega0=omega0, omega_true=omega_true,
+                     noise=None if not noise else (float(noise.get("q_std", 0.0)),
+                                                   float(noise.get("v_std", 0.0)),
+                                                   int(noise.get("seed", 0))))
     sim.experiment = cfg
     return sim

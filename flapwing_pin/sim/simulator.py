@@ -90,11 +90,15 @@ class Simulation:
     omega_true
         The plant's true Ω when it has one (hat-basis truth): completes the logged Lyapunov
         function and the parameter errors.
+    noise
+        Measurement noise ``(q_std [rad], v_std [rad/s], seed)`` on the joint positions and
+        velocities the controller sees: Gaussian, drawn once per integration step (held over
+        the step's stages), from the seed.
     """
 
     def __init__(self, plant: Plant, controller: Controller, trajectory: Trajectory,
                  settings: SimulationSettings | None = None, q0=None, v0=None, omega0=None,
-                 omega_true=None):
+                 omega_true=None, noise=None):
         self.plant = plant
         self.controller = controller
         self.trajectory = trajectory
@@ -129,7 +133,17 @@ class Simulation:
         self.integrator_cache = {}
         self._held = None
         self._step_q = self.q0
+        self._step = 0
         self.experiment = None
+        self.noise = None
+        if noise is not None:
+            q_std, v_std, seed = noise
+            if not (q_std >= 0 and v_std >= 0):
+                raise FlapwingValueError(f"noise std must be >= 0, got {q_std}, {v_std}")
+            rng = np.random.default_rng(int(seed))
+            n, steps = model.n_joints, self.settings.steps + 1
+            self.noise = (q_std * rng.standard_normal((steps, n)),
+                          v_std * rng.standard_normal((steps, n)), (q_std, v_std, int(seed)))
 
     # -- the closed-loop vector field ----------------------------------------------------
 
@@ -143,7 +157,8 @@ class Simulation:
         if self._held is not None:
             out = self._held
         else:
-            out = self.controller.control(t, q, v, ref, omega_hat,
+            qm, vm = self._measured(q, v)
+            out = self.controller.control(t, qm, vm, ref, omega_hat,
                                           self._lyapunov_omega if record else None)
         step = self.plant.step(t, q, v, out.tau)
         dx = np.concatenate([self.model.configuration_rate(q, v), step.acceleration,
@@ -151,6 +166,16 @@ class Simulation:
         if record:
             return dx, (ref, out, step)
         return dx
+
+    def _measured(self, q, v):
+        """What the controller sees: the state plus this step's measurement noise."""
+        if self.noise is None:
+            return q, v
+        n = self.model.n_joints
+        qm, vm = q.copy(), v.copy()
+        qm[-n:] += self.noise[0][self._step]
+        vm[-n:] += self.noise[1][self._step]
+        return qm, vm
 
     # -- the interface integration schemes use ------------------------------------------
 
@@ -260,11 +285,14 @@ class Simulation:
         try:
             for k in range(steps + 1):
                 t = k * s.dt
+                self._step = k
                 if s.control_dt is not None and k % hold == 0:
                     self._held = None
                     q, v, omega_hat = self._split(x)
-                    self._held = self.controller.control(t, q, v, self.trajectory(t), omega_hat,
-                                                         self._lyapunov_omega)
+                    self._step = k
+                    qm, vm = self._measured(q, v)
+                    self._held = self.controller.control(t, qm, vm, self.trajectory(t),
+                                                         omega_hat, self._lyapunov_omega)
                 k1, info = self._evaluate(t, x, record=True)
                 if k % every == 0:
                     self._record(logs, row, t, x, info)
@@ -315,6 +343,7 @@ class Simulation:
                 },
                 "torque_limit": None if plant.torque_limit is None else plant.torque_limit.tolist(),
             },
+            "noise": None if self.noise is None else list(self.noise[2]),
             "q0": self.q0.tolist(),
             "v0": self.v0.tolist(),
             "omega0": self.omega0.tolist(),

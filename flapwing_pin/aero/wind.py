@@ -1,0 +1,135 @@
+"""Time-varying wind models: sine gusts and Dryden turbulence (seeded).
+
+Each model is a callable ``wind(t) -> (3,)`` [m/s] in world axes, usable wherever
+:class:`~flapwing_pin.aero.quasi_steady.Wind` accepts a function of time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from .._validate import as_vector
+from ..errors import FlapwingValueError
+
+
+@dataclass(frozen=True)
+class SineGust:
+    """``v_w(t) = mean + amplitude · sin(2π f t + phase) · direction`` [m/s]."""
+
+    mean: tuple = (0.0, -5.0, 0.0)  # [m/s]
+    amplitude: float = 1.0  # [m/s]
+    frequency: float = 0.5  # [Hz]
+    direction: tuple = (0.0, 0.0, 1.0)  # unit vector of the gust
+    phase: float = 0.0  # [rad]
+
+    def __post_init__(self):
+        mean = as_vector(self.mean, 3, "gust mean")
+        direction = as_vector(self.direction, 3, "gust direction")
+        norm = float(np.linalg.norm(direction))
+        if norm == 0.0:
+            raise FlapwingValueError("gust direction must be a non-zero vector")
+        if not (self.frequency >= 0 and math.isfinite(self.amplitude)):
+            raise FlapwingValueError(
+                f"gust needs frequency >= 0 Hz and a finite amplitude, got {self.frequency}, "
+                f"{self.amplitude}")
+        object.__setattr__(self, "_mean", mean)
+        object.__setattr__(self, "_dir", direction / norm)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Wind velocity at time ``t``."""
+        return self._mean + self.amplitude * math.sin(
+            2 * math.pi * self.frequency * t + self.phase) * self._dir
+
+
+@dataclass(frozen=True)
+class DrydenTurbulence:
+    """Dryden turbulence (MIL-F-8785C forming filters) on a mean wind, seeded.
+
+    The longitudinal, lateral and vertical components (along the mean wind, horizontal across
+    it, and vertical) are unit white noise (``E[n(t) n(t + s)] = δ(s)``) through
+    ``H_u = σ_u √(2L_u/V) / (1 + (L_u/V) s)`` and
+    ``H_{v,w} = σ √(L/V) (1 + √3 (L/V) s) / (1 + (L/V) s)²``, with ``V`` the mean airspeed:
+    the Dryden spectra ``Φ_u(ω) = σ_u² (2L_u/πV) / (1 + (L_u ω/V)²)`` (one-sided, ω in rad/s)
+    and their lateral and vertical counterparts, whose variances are σ².
+    The series is generated once on a grid of step ``dt`` up to ``duration`` and interpolated
+    linearly (constant after the end), so any integrator sees one smooth, repeatable signal.
+    """
+
+    mean: tuple = (0.0, -5.0, 0.0)  # [m/s]
+    sigma: tuple = (0.5, 0.5, 0.5)  # [m/s] intensities (u, v, w)
+    length: tuple = (2.0, 2.0, 2.0)  # [m] scale lengths (u, v, w): low altitude, small scale
+    duration: float = 10.0  # [s]
+    dt: float = 1e-3  # [s]
+    seed: int = 0
+
+    def __post_init__(self):
+        mean = as_vector(self.mean, 3, "turbulence mean")
+        sigma = as_vector(self.sigma, 3, "turbulence sigma")
+        length = as_vector(self.length, 3, "turbulence length")
+        speed = float(np.linalg.norm(mean))
+        if speed <= 0.0:
+            raise FlapwingValueError("Dryden turbulence needs a non-zero mean wind")
+        if np.any(sigma < 0) or np.any(length <= 0) or self.duration <= 0 or self.dt <= 0:
+            raise FlapwingValueError("turbulence needs sigma >= 0, length > 0, duration > 0, "
+                                     "dt > 0")
+        n = int(math.ceil(self.duration / self.dt)) + 2
+        times = np.arange(n) * self.dt
+        rng = np.random.default_rng(self.seed)
+        comps = []
+        for k in range(3):
+            tau = length[k] / speed
+            if k == 0:
+                num = [sigma[k] * math.sqrt(2 * tau)]
+                den = [tau, 1.0]
+            else:
+                gain = sigma[k] * math.sqrt(tau)
+                num = [gain * math.sqrt(3) * tau, gain]
+                den = [tau**2, 2 * tau, 1.0]
+            # Unit-intensity white noise sampled at dt has variance 1/dt.
+            noise = rng.standard_normal(n) / math.sqrt(self.dt)
+            _, out, _ = signal.lsim((num, den), noise, times)
+            comps.append(out)
+        along = mean / speed
+        across = np.cross([0.0, 0.0, 1.0], along)
+        if np.linalg.norm(across) < 1e-9:
+            across = np.array([1.0, 0.0, 0.0])
+        across /= np.linalg.norm(across)
+        up = np.cross(along, across)
+        series = mean + np.outer(comps[0], along) + np.outer(comps[1], across) + np.outer(
+            comps[2], up)
+        object.__setattr__(self, "_series", series)
+        object.__setattr__(self, "_times", times)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Wind velocity at time ``t`` (linear interpolation of the seeded series)."""
+        x = min(max(t, 0.0), self._times[-1]) / self.dt
+        i = min(int(x), self._times.size - 2)
+        frac = x - i
+        return (1.0 - frac) * self._series[i] + frac * self._series[i + 1]
+
+
+def wind_from_config(cfg, default=(0.0, -5.0, 0.0), duration: float = 10.0):
+    """A wind (vector or callable) from an experiment's ``aero.wind`` value.
+
+    A list is a steady wind; a table ``{kind = "steady" | "sine" | "dryden", ...}`` selects a
+    model with its parameters (``mean`` defaults to ``default``).
+    """
+    if cfg is None:
+        return default
+    if not isinstance(cfg, dict):
+        return cfg
+    params = dict(cfg)
+    kind = params.pop("kind", "steady")
+    params.setdefault("mean", default)
+    if kind == "steady":
+        return params["mean"]
+    if kind == "sine":
+        return SineGust(**params)
+    if kind == "dryden":
+        params.setdefault("duration", duration)
+        return DrydenTurbulence(**params)
+    raise FlapwingValueError(f"unknown wind kind {kind!r}; expected steady, sine or dryden")

@@ -1,0 +1,370 @@
+"""Parameter sweeps: many cases of one experiment, serially or on a Dask cluster.
+
+A sweep file (TOML) names a base experiment, common overrides and how cases vary::
+
+    base = "e3"
+    set = ["simulation.duration=2.0"]
+
+    [grid]                         # every combination
+    "uncertainty.mass" = [0.0, 0.2]
+    "plant.torque_limit" = [2.6, 10.0]
+
+    [random]                       # seeded draws (combined with every grid point)
+    count = 4
+    seed = 7
+    "uncertainty.seed" = { kind = "integer", low = 0, high = 1000 }
+    "aero.wind.amplitude" = { kind = "uniform", low = 0.0, high = 2.0 }
+
+Each case gets a stable id (a hash of its inputs), so a table written as cases finish
+(``sweep.csv``, one row per case: inputs, metrics, status) lets an interrupted sweep resume
+without recomputing finished cases. A failed or diverged case is a row like any other.
+
+Cases run in parallel on Dask (``dask.distributed``): a local cluster of processes bound to
+127.0.0.1 by default, or an existing cluster given by its scheduler address (so the same sweep
+runs on an HPC or cloud cluster, e.g. started with dask-jobqueue).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import itertools
+import json
+import logging
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FlapwingError, FlapwingValueError, ModelFileError
+from .sim.experiment import build_simulation, load_experiment
+from .sim.metrics import compute_metrics
+from .sim.result import atomic_write_text
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+log = logging.getLogger(__name__)
+TABLE = "sweep.csv"
+TIMING_COLUMNS = ("wall_time_s", "real_time_factor")  # differ between runs of the same case
+
+
+@dataclass(frozen=True)
+class SweepCase:
+    """One case: its stable id, its position, and the values it sets."""
+
+    case_id: str
+    index: int
+    inputs: tuple  # ((key, value), ...)
+
+    @property
+    def overrides(self) -> list[str]:
+        """``key=value`` override strings (TOML values)."""
+        return [f"{k}={_toml_value(v)}" for k, v in self.inputs]
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def load_sweep(path) -> dict:
+    """Read a sweep file."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            cfg = tomllib.load(fh)
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise ModelFileError(f"cannot read sweep file {path}: {err}") from err
+    if "base" not in cfg:
+        raise ModelFileError(f"{path}: a sweep file needs base = \"<experiment>\"")
+    if "grid" not in cfg and "random" not in cfg:
+        raise ModelFileError(f"{path}: a sweep file needs a [grid] or a [random] table")
+    cfg.setdefault("name", path.stem)
+    return cfg
+
+
+def _draw(spec: dict, rng: np.random.Generator, key: str):
+    kind = spec.get("kind", "uniform")
+    if kind == "uniform":
+        return float(rng.uniform(float(spec["low"]), float(spec["high"])))
+    if kind == "integer":
+        return int(rng.integers(int(spec["low"]), int(spec["high"]) + 1))
+    if kind == "normal":
+        return float(rng.normal(float(spec.get("mean", 0.0)), float(spec["std"])))
+    if kind == "choice":
+        values = spec["values"]
+        return values[int(rng.integers(0, len(values)))]
+    raise FlapwingValueError(f"random parameter {key!r}: unknown kind {kind!r}; expected "
+                             "uniform, integer, normal or choice")
+
+
+def sweep_cases(cfg: dict) -> list[SweepCase]:
+    """All cases of a sweep: the grid's combinations times the seeded random draws."""
+    grid = dict(cfg.get("grid", {}))
+    keys = list(grid)
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise FlapwingValueError(f"grid parameter {key!r} needs a non-empty list of values")
+    points = [dict(zip(keys, combo, strict=True))
+              for combo in itertools.product(*(grid[k] for k in keys))] or [{}]
+    random = dict(cfg.get("random", {}))
+    draws = [{}]
+    if random:
+        count = int(random.pop("count", 1))
+        rng = np.random.default_rng(int(random.pop("seed", 0)))
+        params = random
+        draws = [{k: _draw(spec, rng, k) for k, spec in params.items()} for _ in range(count)]
+    base = {"base": cfg["base"], "set": list(cfg.get("set", []))}
+    cases = []
+    for index, (point, draw) in enumerate(itertools.product(points, draws)):
+        inputs = tuple({**point, **draw}.items())
+        digest = hashlib.sha1(json.dumps([base, inputs], sort_keys=True,
+                                         default=str).encode()).hexdigest()[:12]
+        cases.append(SweepCase(digest, index, inputs))
+    ids = [c.case_id for c in cases]
+    if len(set(ids)) != len(ids):
+        raise FlapwingValueError("the sweep has duplicate cases (identical inputs)")
+    return cases
+
+
+def run_case(base: str, common: list, case: SweepCase) -> dict:
+    """Simulate one case and return its table row (never raises for a bad case)."""
+    row = {"case_id": case.case_id, "index": case.index}
+    row.update({f"in.{k}": v for k, v in case.inputs})
+    start = time.perf_counter()
+    try:
+        sim = build_simulation(load_experiment(base, list(common) + case.overrides))
+        result = sim.run()
+        layout = getattr(sim.controller, "aero", None)
+        metrics = compute_metrics(result, layout.layout if layout is not None else None)
+    except FlapwingError as err:
+        row.update({"status": "failed", "message": str(err),
+                    "wall_time_s": time.perf_counter() - start})
+        return row
+    row["status"] = result.status
+    row["message"] = result.message
+    row["settling_time_s"] = metrics["settling_time_s"]
+    row["final_error_position"] = metrics["final_error_ratio"]["position"]
+    row["final_error_velocity"] = metrics["final_error_ratio"]["velocity"]
+    row["peak_torque_Nm"] = max(metrics["peak_torque_Nm"]["all"])
+    row["max_applied_torque_Nm"] = float(np.abs(result["tau"]).max())
+    if "steady_lift_N" in metrics:
+        row["steady_lift_min_N"], row["steady_lift_max_N"] = metrics["steady_lift_N"]
+    row["lyapunov_max_increase"] = metrics.get("lyapunov_max_increase")
+    row["simulated_s"] = result.duration
+    row["wall_time_s"] = metrics["wall_time_s"]
+    row["real_time_factor"] = metrics["real_time_factor"]
+    return row
+
+
+def read_table(path) -> list[dict]:
+    """Rows of a sweep table (numbers parsed; empty cells are None)."""
+    path = Path(path)
+    if not path.is_file():
+        return []
+    with open(path, newline="", encoding="utf-8") as fh:
+        return [{k: _parse(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+def _parse(text):
+    if text == "":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    return int(value) if value.is_integer() and "." not in text and "e" not in text else value
+
+
+def write_table(path, rows: list[dict]) -> None:
+    """Write all rows (sorted by case index) atomically."""
+    columns = []
+    for row in rows:
+        columns += [k for k in row if k not in columns]
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    for row in sorted(rows, key=lambda r: r["index"]):
+        writer.writerow({k: _cell(row.get(k)) for k in columns})
+    atomic_write_text(Path(path), buf.getvalue())
+
+
+def _cell(value):
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ""
+    if isinstance(value, (list, tuple)):
+        return json.dumps(value)
+    return value
+
+
+class _Progress:
+    def __init__(self, total: int, done: int, enabled: bool):
+        self.total, self.done, self.enabled = total, done, enabled
+        self.start, self.first = time.perf_counter(), done
+
+    def step(self, status: str) -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        elapsed = time.perf_counter() - self.start
+        rate = (self.done - self.first) / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else float("nan")
+        width = 30
+        filled = int(width * self.done / max(self.total, 1))
+        sys.stderr.write(f"\rsweep [{'#' * filled}{'-' * (width - filled)}] {self.done}/"
+                         f"{self.total} cases  last: {status:<8} elapsed {elapsed:6.1f} s  "
+                         f"eta {eta:6.1f} s")
+        if self.done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def run_sweep(cfg: dict, out_dir, workers: int = 2, scheduler: str | None = None,
+              progress: bool = True, stop_after: int | None = None) -> list[dict]:
+    """Run the cases not yet in ``out_dir/sweep.csv``; return all rows (as read back).
+
+    Parameters
+    ----------
+    cfg
+        A sweep configuration (:func:`load_sweep`).
+    out_dir
+        Where the table goes; an existing table is resumed.
+    workers
+        0: a plain loop in this process; N ≥ 1: a local Dask cluster of N worker processes
+        (one thread each) bound to 127.0.0.1. Ignored with ``scheduler``.
+    scheduler
+        Address of an existing Dask scheduler (e.g. ``tcp://10.0.0.5:8786``).
+    stop_after
+        Stop after this many new cases (what an interruption does; for tests and chunking).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = out / TABLE
+    cases = sweep_cases(cfg)
+    rows = {r["case_id"]: r for r in read_table(table)}
+    todo = [c for c in cases if c.case_id not in rows]
+    if stop_after is not None:
+        todo = todo[:stop_after]
+    atomic_write_text(out / "sweep.json", json.dumps({"sweep": cfg, "cases": len(cases)},
+                                                     indent=2, default=str))
+    bar = _Progress(len(rows) + len(todo), len(rows), progress)
+    base, common = cfg["base"], list(cfg.get("set", []))
+
+    def finish(row):
+        rows[row["case_id"]] = row
+        write_table(table, list(rows.values()))
+        bar.step(row["status"])
+
+    if scheduler is None and workers == 0:
+        for case in todo:
+            finish(run_case(base, common, case))
+    elif todo:
+        _run_dask(base, common, todo, finish, workers, scheduler)
+    # The table on disk is the result: return it as a reader would see it.
+    return read_table(table)
+
+
+def _run_dask(base, common, todo, finish, workers, scheduler):
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError as err:
+        raise FlapwingValueError(
+            "parallel sweeps need Dask: pip install 'flapwing_pin[sweep]' (dask[distributed]), "
+            "or run with --workers 0") from err
+    # Dask's own INFO lines (scheduler start and stop) would drown the progress bar.
+    for name in ("distributed", "distributed.scheduler", "distributed.nanny",
+                 "distributed.core", "distributed.worker", "distributed.http.proxy"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+    cluster = None
+    if scheduler is None:
+        if workers < 1:
+            raise FlapwingValueError(f"workers must be >= 0, got {workers}")
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futures = [client.submit(run_case, base, common, case, pure=False) for case in todo]
+        try:
+            for _, row in as_completed(futures, with_results=True):
+                finish(row)
+        except KeyboardInterrupt:
+            for fut in futures:
+                fut.cancel()
+            raise
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def summary_plots(rows: list[dict], keys: list[str], folder,
+                  metric: str = "final_error_position") -> list[Path]:
+    """Per swept parameter: success rate and the distribution of ``metric`` (PNG files)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    folder = Path(folder)
+    paths = []
+    for key in keys:
+        col = f"in.{key}"
+        values = [r.get(col) for r in rows if r.get(col) is not None]
+        if not values or not all(isinstance(v, (int, float)) for v in values):
+            continue
+        fig = Figure(figsize=(8.0, 3.2), dpi=110, layout="constrained")
+        FigureCanvasAgg(fig)
+        ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+        levels = sorted(set(values))
+        if len(levels) > 8:
+            edges = np.linspace(min(levels), max(levels), 7)
+            centers = 0.5 * (edges[:-1] + edges[1:])
+            groups = [[r for r in rows if r.get(col) is not None
+                       and lo <= r[col] <= hi] for lo, hi in zip(edges[:-1], edges[1:],
+                                                                  strict=True)]
+        else:
+            centers = levels
+            groups = [[r for r in rows if r.get(col) == v] for v in levels]
+        rate = [np.mean([r["status"] == "ok" for r in g]) if g else np.nan for g in groups]
+        ax1.plot(centers, rate, marker="o")
+        ax1.set_ylim(-0.05, 1.05)
+        ax1.set_xlabel(key)
+        ax1.set_ylabel("success rate")
+        ax1.grid(alpha=0.3)
+        ok = [r for r in rows if r["status"] == "ok" and r.get(metric) is not None
+              and r.get(col) is not None]
+        ax2.scatter([r[col] for r in ok], [r[metric] for r in ok], s=12)
+        ax2.set_xlabel(key)
+        ax2.set_ylabel(metric)
+        if ok and min(r[metric] for r in ok) > 0:
+            ax2.set_yscale("log")
+        ax2.grid(alpha=0.3)
+        fig.suptitle(f"Sweep: {key}")
+        safe = key.replace(".", "_")
+        path = folder / f"sweep_{safe}.png"
+        fig.savefig(path)
+        paths.append(path)
+    return paths
+
+
+def swept_keys(cfg: dict) -> list[str]:
+    """The parameters a sweep varies."""
+    keys = list(cfg.get("grid", {}))
+    keys += [k for k in cfg.get("random", {}) if k not in ("count", "seed")]
+    return keys

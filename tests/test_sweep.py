@@ -1,0 +1,137 @@
+"""Sweeps (serial, local Dask, interrupted and resumed), disturbances and plant mismatch."""
+
+import math
+
+import numpy as np
+import pytest
+
+import flapwing_pin as fp
+from flapwing_pin.aero.wind import DrydenTurbulence, SineGust
+from flapwing_pin.cli import main as cli_main
+from flapwing_pin.sim.experiment import build_simulation, load_experiment, uncertainty_factors
+from flapwing_pin.sweep import (
+    TIMING_COLUMNS,
+    load_sweep,
+    read_table,
+    run_case,
+    run_sweep,
+    sweep_cases,
+)
+
+SMOKE = "flapwing_pin/sweeps/smoke.toml"
+
+
+def _strip(rows):
+    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def serial_rows(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    return run_sweep(load_sweep(SMOKE), out, workers=0, progress=False), out
+
+
+def test_serial_dask_and_resumed_sweeps_agree(serial_rows, tmp_path):
+    rows, out = serial_rows
+    assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
+    assert read_table(out / "sweep.csv") == rows  # what is on disk is what was returned
+    cfg = load_sweep(SMOKE)
+    dask_rows = run_sweep(cfg, tmp_path / "dask", workers=2, progress=False)
+    assert _strip(dask_rows) == _strip(rows)
+    part = run_sweep(cfg, tmp_path / "resume", workers=0, progress=False, stop_after=3)
+    assert len(part) == 3
+    first_ids = {r["case_id"]: r["wall_time_s"] for r in part}
+    resumed = run_sweep(cfg, tmp_path / "resume", workers=0, progress=False)
+    assert _strip(resumed) == _strip(rows)
+    for r in resumed:  # finished cases were not recomputed
+        if r["case_id"] in first_ids:
+            assert r["wall_time_s"] == first_ids[r["case_id"]]
+
+
+def test_seeded_draws_are_reproducible_and_stored():
+    cfg = load_sweep(SMOKE)
+    a, b = sweep_cases(cfg), sweep_cases(cfg)
+    assert a == b
+    cfg2 = dict(cfg, random=dict(cfg["random"], seed=12))
+    assert [c.inputs for c in sweep_cases(cfg2)] != [c.inputs for c in a]
+    row = run_case(cfg["base"], cfg["set"], a[5])
+    for key, value in a[5].inputs:
+        assert row[f"in.{key}"] == value
+
+
+def test_zero_disturbance_case_reproduces_plain_e3():
+    plain = build_simulation(load_experiment("e3", ["simulation.duration=0.1"])).run()
+    zero = ["simulation.duration=0.1", "uncertainty.mass=0.0", "uncertainty.length=0.0",
+            "uncertainty.seed=5", "aero.wind={kind=\"steady\", mean=[0.0, -5.0, 0.0]}"]
+    same = build_simulation(load_experiment("e3", zero)).run()
+    for key in ("q", "v", "tau", "omega_hat", "lift"):
+        np.testing.assert_array_equal(same[key], plain[key])
+
+
+def test_saturation_and_divergence_in_a_sweep(tmp_path):
+    """Explicit RK4 at the files' 0.25 ms step is unstable for e3's gains (unless saturation
+    tames the feedback): that case diverges, is recorded, and the others still run."""
+    cfg = {"base": "e3", "set": ["simulation.duration=0.05"], "name": "sat",
+           "grid": {"plant.torque_limit": [0.5, 2.6, 1000.0],
+                    "simulation.integrator": ["ros2", "rk4"]}}
+    rows = run_sweep(cfg, tmp_path, workers=0, progress=False)
+    assert len(rows) == 6
+    by = {(r["in.plant.torque_limit"], r["in.simulation.integrator"]): r for r in rows}
+    for limit in (0.5, 2.6, 1000.0):
+        ok = by[(limit, "ros2")]
+        assert ok["status"] == "ok"
+        assert ok["max_applied_torque_Nm"] <= limit
+    assert by[(0.5, "ros2")]["max_applied_torque_Nm"] == pytest.approx(0.5)
+    assert by[(1000.0, "rk4")]["status"] == "diverged"
+    assert "diverged at t" in by[(1000.0, "rk4")]["message"]
+
+
+def test_plant_uncertainty_is_seeded_and_bounded():
+    spec = fp.load_spec("daedalus")
+    f1 = uncertainty_factors(spec, {"mass": 0.2, "length": 0.1, "seed": 3})
+    f2 = uncertainty_factors(spec, {"mass": 0.2, "length": 0.1, "seed": 3})
+    assert f1 == f2
+    assert all(0.8 <= x <= 1.2 for x in f1["mass"].values())
+    assert all(0.9 <= x <= 1.1 for x in f1["length"].values())
+    assert uncertainty_factors(spec, {}) is None
+    with pytest.raises(fp.FlapwingError, match="uncertainty.mass must be in"):
+        uncertainty_factors(spec, {"mass": 1.5})
+    sim = build_simulation(load_experiment("e3", ["uncertainty.mass=0.2", "uncertainty.seed=3"]))
+    assert sim.plant.model is not sim.controller.model
+    assert sim.plant.model.spec.mass != pytest.approx(sim.controller.model.spec.mass)
+
+
+def test_measurement_noise_is_seeded():
+    cfg = ["simulation.duration=0.05", "noise.q_std=0.002", "noise.v_std=0.02", "noise.seed=4"]
+    a = build_simulation(load_experiment("e3", cfg)).run()
+    b = build_simulation(load_experiment("e3", cfg)).run()
+    c = build_simulation(load_experiment("e3", ["simulation.duration=0.05"])).run()
+    np.testing.assert_array_equal(a["tau"], b["tau"])
+    assert not np.array_equal(a["tau"], c["tau"])
+
+
+def test_wind_models():
+    gust = SineGust(mean=(0.0, -5.0, 0.0), amplitude=2.0, frequency=0.5,
+                    direction=(0.0, 0.0, 2.0))
+    np.testing.assert_allclose(gust(0.5), [0.0, -5.0, 2.0 * math.sin(math.pi / 2)])
+    turb = DrydenTurbulence(mean=(0.0, -5.0, 0.0), sigma=(1.0, 0.5, 0.25), length=(2.0, 2.0, 2.0),
+                            duration=400.0, dt=5e-3, seed=1)
+    again = DrydenTurbulence(mean=(0.0, -5.0, 0.0), sigma=(1.0, 0.5, 0.25),
+                             length=(2.0, 2.0, 2.0), duration=400.0, dt=5e-3, seed=1)
+    t = np.arange(0.0, 400.0, 0.05)
+    series = np.array([turb(x) for x in t])
+    np.testing.assert_array_equal(series, np.array([again(x) for x in t]))
+    # Components: along the mean wind (−y), across it (x), vertical (z); stds near σ (10 %).
+    std = series.std(axis=0)
+    np.testing.assert_allclose([std[1], std[0], std[2]], [1.0, 0.5, 0.25], rtol=0.1)
+    np.testing.assert_allclose(series.mean(axis=0), [0.0, -5.0, 0.0], atol=0.15)
+
+
+def test_sweep_cli_and_bad_files(tmp_path, capsys):
+    code = cli_main(["sweep", SMOKE, "--workers", "0", "--out", str(tmp_path), "--quiet"])
+    assert code == 0 and "8 cases: 8 ok" in capsys.readouterr().out
+    assert (tmp_path / "sweep.csv").is_file()
+    bad = tmp_path / "bad.toml"
+    bad.write_text('base = "e3"\n')
+    assert cli_main(["sweep", str(bad)]) == 2
+    assert "needs a [grid] or a [random] table" in capsys.readouterr().err
