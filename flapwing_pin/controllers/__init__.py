@@ -10,6 +10,7 @@ from .floating_base import FloatingBaseInversion
 __all__ = [
     "SWITCHING_MODES",
     "UPDATE_FORMS",
+    "AdaptiveController",
     "AdaptiveDissipative",
     "AdaptiveInversion",
     "ApproximateInversion",

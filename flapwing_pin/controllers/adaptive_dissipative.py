@@ -17,13 +17,12 @@ import numpy as np
 
 from .._validate import as_spd_matrix, check_choice
 from ..aero.quasi_steady import QuasiSteadyAero
-from ..errors import FlapwingValueError
-from .base import Controller, ControlOutput, Reference, errors, estimate_mask
+from .base import AdaptiveController, ControlOutput, Reference, errors
 
 UPDATE_FORMS = ("inverse", "thesis_table")
 
 
-class AdaptiveDissipative(Controller):
+class AdaptiveDissipative(AdaptiveController):
     """Adaptive dissipative controller.
 
     Parameters
@@ -42,15 +41,9 @@ class AdaptiveDissipative(Controller):
         Boolean mask over Ω of the entries the law adapts (default: all).
     """
 
-    adaptive = True
-
     def __init__(self, model, aero: QuasiSteadyAero, Lambda, GD, GOmega,
                  update: str = "inverse", estimated=None):
-        super().__init__(model)
-        if aero.model is not model and aero.model.nv != model.nv:
-            raise FlapwingValueError(
-                f"aero model has nv={aero.model.nv}, the controller's model {model.nv}")
-        self.aero = aero
+        super().__init__(model, aero, estimated)
         self.Lambda = as_spd_matrix(Lambda, self.n, "Lambda")
         self.GD = as_spd_matrix(GD, self.n, "GD")
         self.GOmega = as_spd_matrix(GOmega, aero.layout.size, "GOmega")
@@ -59,12 +52,6 @@ class AdaptiveDissipative(Controller):
         # Γ (adaptation gain) and Γ⁻¹ (weight of Ω̃ in V) of the chosen form.
         self._adapt, self._weight = ((inverse, self.GOmega) if update == "inverse"
                                      else (self.GOmega, inverse))
-        self.estimated = estimate_mask(estimated, aero.layout.size)
-
-    @property
-    def n_params(self):
-        """P = 2 N K."""
-        return self.aero.layout.size
 
     def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None):
         """Eq. C4."""

@@ -12,10 +12,10 @@ import numpy as np
 from .._validate import as_spd_matrix
 from ..aero.quasi_steady import QuasiSteadyAero
 from ..errors import FlapwingValueError
-from .base import Controller, ControlOutput, Reference, errors, estimate_mask
+from .base import AdaptiveController, ControlOutput, Reference, errors
 
 
-class AdaptiveInversion(Controller):
+class AdaptiveInversion(AdaptiveController):
     """Adaptive dynamic inversion with learning gain γ (> 0).
 
     Parameters
@@ -33,25 +33,13 @@ class AdaptiveInversion(Controller):
         their initial value (e.g. lift only, as the thesis's first experiment).
     """
 
-    adaptive = True
-
     def __init__(self, model, aero: QuasiSteadyAero, G0, G1, gamma: float, estimated=None):
-        super().__init__(model)
-        if aero.model is not model and aero.model.nv != model.nv:
-            raise FlapwingValueError(
-                f"aero model has nv={aero.model.nv}, the controller's model {model.nv}")
-        self.aero = aero
+        super().__init__(model, aero, estimated)
         self.G0 = as_spd_matrix(G0, self.n, "G0")
         self.G1 = as_spd_matrix(G1, self.n, "G1")
         if not (np.isfinite(gamma) and gamma > 0.0):
             raise FlapwingValueError(f"learning gain gamma must be > 0, got {gamma}")
         self.gamma = float(gamma)
-        self.estimated = estimate_mask(estimated, aero.layout.size)
-
-    @property
-    def n_params(self):
-        """P = 2 N K."""
-        return self.aero.layout.size
 
     def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None):
         """Eq. C3."""

@@ -109,6 +109,29 @@ class Controller(ABC):
         return {"law": self.__class__.__name__}
 
 
+class AdaptiveController(Controller):
+    """A law that estimates the aerodynamic coefficients Ω online through ``aero``'s regressor.
+
+    ``estimated`` is a boolean mask over Ω of the entries the law adapts (default: all); the
+    others keep their initial value.
+    """
+
+    adaptive = True
+
+    def __init__(self, model: RobotModel, aero, estimated=None):
+        super().__init__(model)
+        if aero.model is not model and aero.model.nv != model.nv:
+            raise FlapwingValueError(
+                f"aero model has nv={aero.model.nv}, the controller's model {model.nv}")
+        self.aero = aero
+        self.estimated = estimate_mask(estimated, aero.layout.size)
+
+    @property
+    def n_params(self) -> int:
+        """P = 2 N K."""
+        return self.aero.layout.size
+
+
 def errors(q, v, ref: Reference):
     """Tracking errors ``q̃ = q − q_d`` and ``q̃̇ = q̇ − q̇_d`` of the joint coordinates.
 
