@@ -1,0 +1,44 @@
+"""The built wheel carries the data files: an installed package needs no source checkout."""
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_wheel_contains_data_and_works_without_the_checkout(tmp_path):
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w",
+                            str(tmp_path / "dist"), str(ROOT)], capture_output=True, text=True,
+                           timeout=600)
+    assert build.returncode == 0, build.stderr[-2000:]
+    wheel = next((tmp_path / "dist").glob("flapwing_pin-*.whl"))
+    names = zipfile.ZipFile(wheel).namelist()
+    for name in ("daedalus", "larus", "icarus"):
+        assert f"flapwing_pin/urdf/{name}.urdf" in names
+        assert f"flapwing_pin/prototypes/{name}.toml" in names
+    assert {f"flapwing_pin/experiments/e{k}.toml" for k in range(1, 9)} <= set(names)
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    code = ("import flapwing_pin as fp, numpy as np; m = fp.load_prototype('larus'); "
+            "print(fp.__file__); print(m.mass_matrix(np.zeros(4))[0, 0]); "
+            "from flapwing_pin.sim.experiment import load_experiment; "
+            "print(load_experiment('e3')['name'])")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=tmp_path, env={"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"},
+                         timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    lines = run.stdout.split()
+    assert lines[0].startswith(str(site))  # the wheel's copy, not the checkout
+    assert float(lines[1]) > 0 and lines[2] == "e3"
+
+
+def test_demo_command_writes_metrics_figures_and_animation(tmp_path):
+    from flapwing_pin.cli import main
+
+    assert main(["demo", "--duration", "0.1", "--out", str(tmp_path)]) == 0
+    out = tmp_path / "e3"
+    for name in ("metrics.json", "result.json", "result.npz", "animation.html",
+                 "joint_errors.png", "lift_vs_estimate.png"):
+        assert (out / name).is_file(), name
