@@ -324,6 +324,8 @@ def summary_plots(rows: list[dict], keys: list[str], folder,
     folder = Path(folder)
     paths = []
     for key in keys:
+        if key.rsplit(".", 1)[-1] == "seed":  # a seed is not a quantity to plot against
+            continue
         col = f"in.{key}"
         values = [r.get(col) for r in rows if r.get(col) is not None]
         if not values or not all(isinstance(v, (int, float)) for v in values):

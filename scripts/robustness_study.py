@@ -35,7 +35,8 @@ def _table(rows, keys) -> list[str]:
     head = [k.split(".")[-1] for k in keys] + ["status", "final err (pos)", "final err (vel)",
                                                "settling [s]", "peak |τ| [N m]",
                                                "steady lift [N]"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = ["| " + " | ".join(h.replace("|", "\\|") for h in head) + " |",
+             "|" + "---|" * len(head)]
     for r in rows:
         lift = (f"{_fmt(r.get('steady_lift_min_N'))} … {_fmt(r.get('steady_lift_max_N'))}"
                 if r.get("steady_lift_min_N") is not None else "—")
