@@ -5,7 +5,9 @@
    integration overhead.
 3. The same e3 loop with the sympy-derived dynamics (tests/reference) in place of Pinocchio.
 4. Accuracy of e3 at its default step against one tenth of the step, against explicit RK4 at
-   20 µs, and against scipy's solve_ivp (Radau, rtol 1e-10) as the reference.
+   20 µs, and against scipy's solve_ivp (BDF, rtol 1e-10) as the reference. (Radau at that
+   tolerance fails here: its Newton iterations diverge on this 80-state stiff loop; BDF and
+   LSODA agree with each other.)
 
 Goal (issue 5): e3 at default settings at >= 20x real time on one core, joint angles within
 1e-4 rad of a run at a tenth of the step.
@@ -150,9 +152,9 @@ def bench_accuracy(duration):
     t_eval = base.t
     x0 = np.concatenate([sim.q0, sim.v0, sim.omega0])
     start = time.perf_counter()
-    ivp = solve_ivp(sim.f, (0.0, t_eval[-1]), x0, method="Radau", t_eval=t_eval, rtol=1e-10,
+    ivp = solve_ivp(sim.f, (0.0, t_eval[-1]), x0, method="BDF", t_eval=t_eval, rtol=1e-10,
                     atol=1e-12)
-    print(f"  solve_ivp Radau rtol 1e-10: wall {time.perf_counter() - start:8.2f} s, "
+    print(f"  solve_ivp BDF rtol 1e-10: wall {time.perf_counter() - start:8.2f} s, "
           f"{ivp.nfev} evaluations, status {ivp.status}")
     q_ref = ivp.y[: sim.model.nq].T
     for label, (_, res) in runs.items():
@@ -168,12 +170,15 @@ def main(argv=None) -> int:
     parser.add_argument("--accuracy-duration", type=float, default=1.0,
                         help="simulated time of the accuracy runs [s] (default: %(default)s)")
     parser.add_argument("--skip-sympy", action="store_true", help="skip the sympy comparison")
+    parser.add_argument("--only", choices=("experiments", "split", "sympy", "accuracy"),
+                        help="run one part only")
     args = parser.parse_args(argv)
-    bench_experiments(args.duration)
-    bench_split()
-    if not args.skip_sympy:
-        bench_sympy(min(args.duration, 2.0))
-    bench_accuracy(args.accuracy_duration)
+    parts = {"experiments": lambda: bench_experiments(args.duration), "split": bench_split,
+             "sympy": lambda: bench_sympy(min(args.duration, 2.0)),
+             "accuracy": lambda: bench_accuracy(args.accuracy_duration)}
+    for name, part in parts.items():
+        if args.only in (None, name) and not (name == "sympy" and args.skip_sympy):
+            part()
     return 0
 
 

@@ -472,7 +472,7 @@ class RobotModel:
             rotations[k] = placement.rotation
             origins[k] = placement.translation
             frame_jac[k] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-        arms = np.einsum("nij,nj->ni", rotations, offsets)
+        arms = (rotations @ offsets[:, :, None])[:, :, 0]
         # ṗ = v_o + ω × r = v_o − r × ω, written out over all points at once.
         ax, ay, az = arms[:, 0, None], arms[:, 1, None], arms[:, 2, None]
         wx, wy, wz = frame_jac[:, 3], frame_jac[:, 4], frame_jac[:, 5]

@@ -89,6 +89,8 @@ class HatBasis:
 
     def _evaluate(self, a: np.ndarray) -> np.ndarray:
         nodes = self._nodes
+        if self.end_policy == "clamp" and a.ndim == 1:
+            return self._clamped(a)
         if self.end_policy == "clamp":
             a = np.clip(a, nodes[0], nodes[-1])
         flat = a.reshape(-1)
@@ -109,6 +111,20 @@ class HatBasis:
         out[rows, j] = lo_w
         out[rows, j + 1] = hi_w
         return out.reshape(a.shape + (nodes.size,))
+
+    def _clamped(self, a: np.ndarray) -> np.ndarray:
+        """The clamp policy for a vector of angles, with few NumPy calls (the hot path)."""
+        nodes = self._nodes
+        a = np.minimum(np.maximum(a, nodes[0]), nodes[-1])
+        j = np.searchsorted(nodes, a, side="right") - 1
+        j = np.minimum(j, nodes.size - 2)
+        left = nodes[j]
+        t = (a - left) / (nodes[j + 1] - left)
+        out = np.zeros((a.size, nodes.size))
+        rows = np.arange(a.size)
+        out[rows, j] = 1.0 - t
+        out[rows, j + 1] = t
+        return out
 
     def evaluate(self, alpha, omega) -> np.ndarray:
         """``c(α) = Σ_k Ω_k φ_k(α)`` for coefficients ``omega`` of length K."""

@@ -197,15 +197,16 @@ class QuasiSteadyAero:
     def _kinematics(self, qf: np.ndarray, v: np.ndarray, t: float) -> SectionState:
         positions, rot_link, jac = self.model._point_kinematics(qf, self._frame_ids, self._offsets)
         rot_wb = rot_link @ self._rot_link_b
+        rot_bw = rot_wb.transpose(0, 2, 1)
         v_ac = jac @ v
         airspeed = v_ac - self.wind.at(t, positions)
-        v_body = np.einsum("nji,nj->ni", rot_wb, airspeed)
-        speed = np.sqrt(np.einsum("ni,ni->n", v_body, v_body))
+        v_body = (rot_bw @ airspeed[:, :, None])[:, :, 0]
+        speed = np.sqrt((v_body * v_body).sum(axis=1))
         u, side, w = v_body.T
         alpha = np.arctan2(w, u)
         ratio = np.divide(side, speed, out=np.zeros_like(speed), where=speed > 0.0)
         beta = np.arcsin(np.clip(ratio, -1.0, 1.0))
-        jac_body = np.einsum("nji,njk->nik", rot_wb, jac)
+        jac_body = rot_bw @ jac
         return SectionState(
             positions=positions,
             v_ac=v_ac,
@@ -230,7 +231,7 @@ class QuasiSteadyAero:
         s1 = state.rot_b_s[:, 0, :]
         s3 = state.rot_b_s[:, 2, :]
         force_b = -drag[:, None] * s1 - lift[:, None] * s3
-        force = np.einsum("nij,nj->ni", state.rot_world_b, force_b)
+        force = (state.rot_world_b @ force_b[:, :, None])[:, :, 0]
         return AeroForces(lift=lift, drag=drag, force=force, cl=cl, cd=cd)
 
     @staticmethod
