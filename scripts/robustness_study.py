@@ -55,14 +55,19 @@ def main(argv=None) -> int:
                         "%(default)s)")
     parser.add_argument("--workers", type=int, default=2, help="Dask workers (0: serial)")
     parser.add_argument("--docs", default=str(ROOT / "docs"), help="docs folder")
+    parser.add_argument("--duration", type=float,
+                        help="override every case's simulated time [s] (for quick checks)")
+    parser.add_argument("--only", nargs="+", choices=STUDIES, help="run these studies only")
     args = parser.parse_args(argv)
     docs = Path(args.docs)
     figs = docs / "figures" / "robustness"
     figs.mkdir(parents=True, exist_ok=True)
     lines = [BEGIN, ""]
-    for name in STUDIES:
+    for name in args.only or STUDIES:
         path = ROOT / "flapwing_pin" / "sweeps" / f"robustness_{name}.toml"
         cfg = load_sweep(path)
+        if args.duration is not None:
+            cfg["set"] = list(cfg.get("set", [])) + [f"simulation.duration={args.duration}"]
         out = Path(args.out) / name
         rows = run_sweep(cfg, out, workers=args.workers, progress=True)
         keys = swept_keys(cfg)

@@ -1,0 +1,39 @@
+"""Scripts and benchmarks stay runnable: --help for all, short real runs for the studies."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRIPTS = sorted((ROOT / "scripts").glob("*.py")) + sorted((ROOT / "benchmarks").glob("*.py"))
+
+
+@pytest.mark.parametrize("path", SCRIPTS, ids=lambda p: p.name)
+def test_help(path):
+    out = subprocess.run([sys.executable, str(path), "--help"], capture_output=True, text=True,
+                         timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-1500:]
+    assert "usage" in out.stdout.lower()
+
+
+def test_icarus_study_runs(tmp_path):
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "icarus_study.py"), "--out",
+                          str(tmp_path / "runs"), "--figures", str(tmp_path / "figs"),
+                          "--duration", "0.1"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-1500:]
+    assert "trim found" in out.stdout
+    for name in ("icarus_sweep.png", "icarus_e7_mount_loads.png", "icarus_e8_body_motion.png"):
+        assert (tmp_path / "figs" / name).stat().st_size > 5000
+
+
+def test_robustness_study_runs(tmp_path):
+    (tmp_path / "docs").mkdir()
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "robustness_study.py"),
+                          "--out", str(tmp_path / "runs"), "--docs", str(tmp_path / "docs"),
+                          "--workers", "0", "--duration", "0.05", "--only", "saturation"],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-1500:]
+    page = (tmp_path / "docs" / "robustness.md").read_text()
+    assert "### saturation" in page and "| 0.5 |" in page
