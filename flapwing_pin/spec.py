@@ -10,18 +10,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ._toml import read_toml
 from .errors import FlapwingValueError, ModelFileError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib
 
 PROTOTYPE_DIR = Path(__file__).parent / "prototypes"
 PROTOTYPE_NAMES = ("daedalus", "larus", "icarus")
@@ -488,12 +483,7 @@ def load_spec(name_or_path) -> PrototypeSpec:
                 f"unknown prototype {str(name_or_path)!r}: expected one of "
                 f"{list(PROTOTYPE_NAMES)} or the path of a .toml data file"
             )
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError) as err:
-        raise ModelFileError(f"cannot read prototype data file {path}: {err}") from err
-    return spec_from_dict(data, source=str(path))
+    return spec_from_dict(read_toml(path, "prototype data file"), source=str(path))
 
 
 __all__ = [

@@ -40,15 +40,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ._toml import read_toml
 from .errors import FlapwingError, FlapwingValueError, ModelFileError
 from .sim.experiment import build_simulation, load_experiment
 from .sim.metrics import compute_metrics
 from .sim.result import atomic_write_text
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 log = logging.getLogger(__name__)
 TABLE = "sweep.csv"
@@ -84,11 +80,7 @@ def _toml_value(value) -> str:
 def load_sweep(path) -> dict:
     """Read a sweep file."""
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            cfg = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError) as err:
-        raise ModelFileError(f"cannot read sweep file {path}: {err}") from err
+    cfg = read_toml(path, "sweep file")
     if "base" not in cfg:
         raise ModelFileError(f"{path}: a sweep file needs base = \"<experiment>\"")
     if "grid" not in cfg and "random" not in cfg:

@@ -11,11 +11,11 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
+from .._toml import parse_value, read_toml
 from .._validate import check_choice
 from ..aero.basis import HatBasis
 from ..aero.coefficients import (
@@ -35,18 +35,13 @@ from ..controllers import (
     ComputedTorque,
     FloatingBaseInversion,
 )
-from ..errors import FlapwingValueError, ModelFileError
+from ..errors import FlapwingValueError
 from ..model import load_prototype
 from ..spec import load_spec
 from .flight import body_pose, flapping_trajectory
 from .plant import Plant
 from .simulator import Simulation, SimulationSettings
 from .trajectory import SinusoidTrajectory, thesis_flapping
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
 LAWS = ("computed_torque", "approximate_inversion", "adaptive_inversion",
@@ -90,11 +85,7 @@ def load_experiment(name_or_path, overrides=()) -> dict:
         raise FlapwingValueError(
             f"unknown experiment {str(name_or_path)!r}; expected one of {names} or a .toml path"
         )
-    try:
-        with open(path, "rb") as fh:
-            cfg = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError) as err:
-        raise ModelFileError(f"cannot read experiment file {path}: {err}") from err
+    cfg = read_toml(path, "experiment file")
     cfg.setdefault("name", path.stem)
     for item in overrides:
         apply_override(cfg, item)
@@ -109,9 +100,8 @@ def apply_override(cfg: dict, item: str) -> None:
     parts = [p for p in key.strip().split(".") if p]
     if not parts:
         raise FlapwingValueError(f"override {item!r} has an empty key")
-    try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
+    value = parse_value(raw.strip())
+    if value is None:
         value = raw.strip()
     node = cfg
     for part in parts[:-1]:
