@@ -293,10 +293,14 @@ class Simulation:
                     qm, vm = self._measured(q, v)
                     self._held = self.controller.control(t, qm, vm, self.trajectory(t),
                                                          omega_hat, self._lyapunov_omega)
-                k1, info = self._evaluate(t, x, record=True)
+                # The first stage is also the logged sample; only logged steps pay for the
+                # record (and the adaptive laws' Lyapunov function).
                 if k % every == 0:
+                    k1, info = self._evaluate(t, x, record=True)
                     self._record(logs, row, t, x, info)
                     row += 1
+                else:
+                    k1 = self._evaluate(t, x)
                 if k == steps:
                     break
                 self._step_q = x[: self._nq]
