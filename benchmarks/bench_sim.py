@@ -1,184 +1,123 @@
-"""Simulation speed and accuracy: prints figures, asserts nothing.
+"""Simulation speed and accuracy, both backends, every experiment: prints figures, asserts nothing.
 
-1. Wall time and real-time factor of e1-e4 at their default settings.
-2. Cost per step of e3, split into dynamics (Pinocchio), aerodynamics, the control law and the
-   integration overhead.
-3. The same e3 loop with the sympy-derived dynamics (tests/reference) in place of Pinocchio.
-4. Accuracy of e3 at its default step against one tenth of the step, against explicit RK4 at
-   20 µs, and against scipy's solve_ivp (BDF, rtol 1e-10) as the reference. (Radau at that
-   tolerance fails here: its Newton iterations diverge on this 80-state stiff loop; BDF and
-   LSODA agree with each other.)
+For e1-e8 at their files' settings (one core; the process pins itself to CPU 0 where it can):
 
-Goal (issue 5): e3 at default settings at >= 20x real time on one core, joint angles within
-1e-4 rad of a run at a tenth of the step.
+- wall time and real-time factor of the compiled kernel and of the NumPy path (the NumPy path
+  over ``--numpy-duration`` seconds: its cost per simulated second does not change with the
+  duration), microseconds per closed-loop evaluation and evaluations per step;
+- the largest joint error over the whole run against explicit RK4 at 20 µs (the reference of
+  each experiment), and that reference's own spread (RK4 at 10 µs against 20 µs) where the run
+  is not smooth (e5's hard switching, e8's tumbling body with reverse flow);
+- start-up: the kernel's first compilation (a subprocess with an empty cache) and a cached start.
 
-Usage: python benchmarks/bench_sim.py [--duration S] [--accuracy-duration S] [--skip-sympy]
+Goals (issue 11): e1-e6 at >= 20x real time (aim 50x), e7/e8 at >= 5x; <= 1e-4 rad against the
+reference; first compile <= 10 s, cached start <= 0.5 s.
+
+Usage: python benchmarks/bench_sim.py [--only e3 ...] [--numpy-duration S] [--skip-accuracy]
+       [--skip-startup]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
 import sys
-import time
-from pathlib import Path
+import tempfile
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.sim.integrators import get_integrator
 
-ROOT = Path(__file__).resolve().parent.parent
+EXPERIMENTS = [f"e{k}" for k in range(1, 9)]
+# Runs whose right-hand side is discontinuous: the reference itself is uncertain.
+ROUGH = {"e5": "hard switching", "e8": "reverse flow through the clamped basis"}
 
 
-def _timed_run(name, overrides):
-    sim = build_simulation(load_experiment(name, overrides))
+def _run(name, overrides=()):
+    sim = build_simulation(load_experiment(name, list(overrides)))
     result = sim.run()
     return sim, result
 
 
-def bench_experiments(duration):
-    print(f"== 1. e1-e4 at default settings ({duration:g} s simulated)")
-    print(f"{'exp':<5}{'status':<10}{'wall [s]':>10}{'RTF':>8}{'steps':>9}{'us/step':>10}")
-    for name in ("e1", "e2", "e3", "e4"):
-        sim, res = _timed_run(name, [f"simulation.duration={duration}"])
-        steps = sim.settings.steps
-        print(f"{name:<5}{res.status:<10}{res.wall_time_s:>10.2f}"
-              f"{res.duration / res.wall_time_s:>8.3f}{steps:>9d}"
-              f"{1e6 * res.wall_time_s / steps:>10.1f}")
+def bench_speed(names, numpy_duration):
+    print("== speed (one core): the experiments' own integrator, step and duration")
+    header = (f"{'exp':<5}{'integrator':<12}{'dt [ms]':>8}{'sim [s]':>8}{'compiled [s]':>13}"
+              f"{'RTF':>8}{'us/eval':>9}{'NumPy RTF':>11}{'us/eval':>9}{'speed-up':>10}"
+              f"{'evals/step':>11}")
+    print(header)
+    for name in names:
+        sim, res = _run(name)
+        s = sim.settings
+        stages = get_integrator(s.integrator).stages
+        evals = stages * s.steps
+        _, npy = _run(name, [f"simulation.duration={min(numpy_duration, s.duration)}",
+                             'simulation.backend="numpy"'])
+        npy_evals = stages * round(npy.duration / s.dt)
+        rtf, npy_rtf = res.duration / res.wall_time_s, npy.duration / npy.wall_time_s
+        print(f"{name:<5}{s.integrator:<12}{1e3 * s.dt:>8.3g}{res.duration:>8.3g}"
+              f"{res.wall_time_s:>13.3f}{rtf:>8.1f}{1e6 * res.wall_time_s / evals:>9.2f}"
+              f"{npy_rtf:>11.3f}{1e6 * npy.wall_time_s / npy_evals:>9.1f}"
+              f"{rtf / npy_rtf:>10.0f}{stages:>11d}")
 
 
-def _states(sim, count, rng):
-    """Distinct realistic states (so no one-entry cache hits between calls)."""
-    res = sim.run()
-    idx = rng.integers(0, res.t.size, count)
-    return [(res.t[i], res["q"][i], res["v"][i], res["omega_hat"][i]) for i in idx]
+def _max_error(run, ref):
+    """Largest joint error at the times both runs logged."""
+    ka, kb = (np.round(r.t * 1e7).astype(np.int64) for r in (run, ref))
+    _, ia, ib = np.intersect1d(ka, kb, return_indices=True)
+    return np.abs(run["q"][ia] - ref["q"][ib]).max()
 
 
-def bench_split(reps=2000):
-    print("\n== 2. e3: cost of one closed-loop evaluation, by part")
-    sim = build_simulation(load_experiment("e3", ["simulation.duration=0.2"]))
-    rng = np.random.default_rng(0)
-    states = _states(sim, reps, rng)
-    model, aero, plant = sim.model, sim.plant.aero, sim.plant
-
-    def per_call(fn):
-        start = time.perf_counter()
-        for s in states:
-            fn(*s)
-        return 1e6 * (time.perf_counter() - start) / len(states)
-
-    def dyn(t, q, v, w):
-        model._mass_cache = None
-        model.dynamics_terms(q, v)
-        model._mass_cache = None
-        model.control_terms(q, v)
-
-    def aero_part(t, q, v, w):
-        aero._last = None
-        object.__setattr__(aero.basis, "_last", None)
-        st = aero.kinematics(q, v, t, check=False)
-        aero.regressor(st)
-        object.__setattr__(aero.basis, "_last", None)
-        plant.coefficients.coefficients(st.alpha)
-
-    def full(t, q, v, w):
-        aero._last = None
-        model._mass_cache = None
-        object.__setattr__(aero.basis, "_last", None)
-        sim._evaluate(t, np.concatenate([q, v, w]))
-
-    t_dyn, t_aero, t_full = per_call(dyn), per_call(aero_part), per_call(full)
-    print(f"  rigid-body terms (M, h for the plant; M, C, g for the law): {t_dyn:8.1f} us")
-    print(f"  aerodynamics (kinematics, regressor, true coefficients):    {t_aero:8.1f} us")
-    print(f"  control law and plant bookkeeping (the rest of one f):      "
-          f"{t_full - t_dyn - t_aero:8.1f} us")
-    print(f"  one evaluation of f:                                        {t_full:8.1f} us")
-    sim2 = build_simulation(load_experiment("e3", ["simulation.duration=1.0"]))
-    res = sim2.run()
-    steps = sim2.settings.steps
-    per_step = 1e6 * res.wall_time_s / steps
-    evals = 2.0 + sim2.model.nv / 10.0  # ROS2: two stages + a Jacobian every 10 steps
-    print(f"  one ROS2 step ({evals:.1f} evaluations):                          {per_step:8.1f} us")
-    print(f"  integration and logging overhead per step:                  "
-          f"{per_step - evals * t_full:8.1f} us")
+def bench_accuracy(names):
+    print("\n== accuracy: max |q - q_ref| over the whole run, q_ref = RK4 at 20 us")
+    print(f"{'exp':<5}{'default':>12}{'RK4 10 us':>12}  note")
+    for name in names:
+        _, res = _run(name)
+        _, ref = _run(name, ['simulation.integrator="rk4"', "simulation.dt=2e-5"])
+        err = _max_error(res, ref)
+        spread, note = "", ""
+        if name in ROUGH:
+            _, fine = _run(name, ['simulation.integrator="rk4"', "simulation.dt=1e-5"])
+            spread = f"{_max_error(fine, ref):.2e}"
+            note = f"{ROUGH[name]}: the reference's own spread is the RK4 10 us column"
+        print(f"{name:<5}{err:>12.2e}{spread:>12}  {note}")
 
 
-def bench_sympy(duration):
-    print(f"\n== 3. e3 with sympy-derived dynamics in place of Pinocchio ({duration:g} s)")
-    sys.path.insert(0, str(ROOT / "tests"))
-    from reference.dh_lagrange import DHLink, lagrange_model
-
-    sim = build_simulation(load_experiment("e3", [f"simulation.duration={duration}"]))
-    spec = sim.model.spec
-    links = []
-    for link in spec.links:
-        prox = np.array([link.a, link.d * np.sin(link.alpha), link.d * np.cos(link.alpha)])
-        links.append(DHLink(link.d, link.a, link.alpha, link.mass, link.inertia,
-                            tuple(np.array(link.com) - prox)))
-    start = time.perf_counter()
-    ref = lagrange_model(links, np.eye(4), gravity=9.81)
-    print(f"  symbolic derivation and lambdify: {time.perf_counter() - start:.1f} s")
-    model = sim.model
-
-    def dynamics_terms(q, v):
-        C = ref.coriolis_matrix(q, v)
-        return ref.mass_matrix(q), C @ v + ref.gravity(q)
-
-    def control_terms(q, v):
-        return ref.mass_matrix(q), ref.coriolis_matrix(q, v), ref.gravity(q)
-
-    base = build_simulation(load_experiment("e3", [f"simulation.duration={duration}"])).run()
-    model.dynamics_terms, model.control_terms = dynamics_terms, control_terms
-    res = sim.run()
-    rtf = base.duration / base.wall_time_s
-    print(f"  Pinocchio: wall {base.wall_time_s:7.2f} s, RTF {rtf:.3f}")
-    print(f"  sympy:     wall {res.wall_time_s:7.2f} s, RTF {res.duration / res.wall_time_s:.3f}")
-    print(f"  max |q_sympy - q_pinocchio| = {np.abs(res['q'] - base['q']).max():.3e} rad")
+_STARTUP = ("import time; t0 = time.perf_counter(); "
+            "from flapwing_pin.sim.experiment import build_simulation, load_experiment; "
+            "sim = build_simulation(load_experiment('e3', ['simulation.duration=0.01'])); "
+            "t1 = time.perf_counter(); sim.run(); print(t1 - t0, time.perf_counter() - t1)")
 
 
-def bench_accuracy(duration):
-    print(f"\n== 4. e3 accuracy over {duration:g} s (joint angles at the logged times)")
-    runs = {}
-    for label, overrides in (
-        ("ros2 0.25 ms (default)", []),
-        ("ros2 25 us (step / 10)", ["simulation.dt=2.5e-5"]),
-        ("rk4 20 us", ['simulation.integrator="rk4"', "simulation.dt=2e-5"]),
-    ):
-        sim, res = _timed_run("e3", overrides + [f"simulation.duration={duration}",
-                                                  "simulation.log_dt=0.01"])
-        runs[label] = (sim, res)
-        print(f"  {label:<24} wall {res.wall_time_s:8.2f} s")
-    sim, base = runs["ros2 0.25 ms (default)"]
-    t_eval = base.t
-    x0 = np.concatenate([sim.q0, sim.v0, sim.omega0])
-    start = time.perf_counter()
-    ivp = solve_ivp(sim.f, (0.0, t_eval[-1]), x0, method="BDF", t_eval=t_eval, rtol=1e-10,
-                    atol=1e-12)
-    print(f"  solve_ivp BDF rtol 1e-10: wall {time.perf_counter() - start:8.2f} s, "
-          f"{ivp.nfev} evaluations, status {ivp.status}")
-    q_ref = ivp.y[: sim.model.nq].T
-    for label, (_, res) in runs.items():
-        print(f"  max |q - q_solve_ivp|  {label:<24} {np.abs(res['q'] - q_ref).max():.3e} rad")
-    diff = np.abs(base["q"] - runs["ros2 25 us (step / 10)"][1]["q"]).max()
-    print(f"  default vs a tenth of the step: {diff:.3e} rad (goal: < 1e-4)")
+def bench_startup():
+    print("\n== start-up of `e3` for 10 ms in a fresh process [s]")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, FLAPWING_KERNEL_CACHE=cache)
+        for label in ("first compile (empty cache)", "cached"):
+            out = subprocess.run([sys.executable, "-c", _STARTUP], env=env, check=True,
+                                 capture_output=True, text=True).stdout.split()
+            print(f"  {label:<28} imports + build {float(out[0]):6.2f}   "
+                  f"first run (kernel load) {float(out[1]):6.2f}")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=10.0,
-                        help="simulated time of the e1-e4 runs [s] (default: %(default)s)")
-    parser.add_argument("--accuracy-duration", type=float, default=1.0,
-                        help="simulated time of the accuracy runs [s] (default: %(default)s)")
-    parser.add_argument("--skip-sympy", action="store_true", help="skip the sympy comparison")
-    parser.add_argument("--only", choices=("experiments", "split", "sympy", "accuracy"),
-                        help="run one part only")
+    parser.add_argument("--only", nargs="+", choices=EXPERIMENTS, help="these experiments only")
+    parser.add_argument("--numpy-duration", type=float, default=1.0,
+                        help="simulated time of the NumPy runs [s] (default: %(default)s)")
+    parser.add_argument("--skip-accuracy", action="store_true", help="no RK4 references")
+    parser.add_argument("--skip-startup", action="store_true", help="no start-up timing")
     args = parser.parse_args(argv)
-    parts = {"experiments": lambda: bench_experiments(args.duration), "split": bench_split,
-             "sympy": lambda: bench_sympy(min(args.duration, 2.0)),
-             "accuracy": lambda: bench_accuracy(args.accuracy_duration)}
-    for name, part in parts.items():
-        if args.only in (None, name) and not (name == "sympy" and args.skip_sympy):
-            part()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {0})
+    names = args.only or EXPERIMENTS
+    _run("e3", ["simulation.duration=0.01"])  # load (or compile) the kernel first
+    bench_speed(names, args.numpy_duration)
+    if not args.skip_accuracy:
+        bench_accuracy(names)
+    if not args.skip_startup:
+        bench_startup()
     return 0
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FlapwingError
+from .sim.integrators import INTEGRATORS
 from .spec import PROTOTYPE_NAMES
 
 EXIT_DIVERGED = 1
@@ -217,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default: out/<experiment>)")
     p.add_argument("--duration", type=_positive_float, help="simulated time [s]")
     p.add_argument("--dt", type=_positive_float, help="integration step [s]")
-    p.add_argument("--integrator", help="rk4, rk38, heun, midpoint, euler or ros2")
+    p.add_argument("--integrator", help=f"one of {', '.join(sorted(INTEGRATORS))}")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a setting, e.g. controller.GOmega=100 (repeatable)")
     p.add_argument("--html", action="store_true", help="also export animation.html")

@@ -181,7 +181,6 @@ class RobotModel:
             f.name[: -len("_ac")] for f in self.pin_model.frames if f.name.endswith("_ac")
         )
         self._ac_frame_ids = [self.frame_id(ac_frame_name(n)) for n in self.section_names]
-        self._mass_cache = None
 
     # -- coordinates ---------------------------------------------------------------------
 
@@ -239,10 +238,16 @@ class RobotModel:
         return q
 
     def full_configuration(self, q: np.ndarray) -> np.ndarray:
-        """Configuration of the no-mimic Pinocchio model for independent coordinates ``q``."""
+        """Configuration of the no-mimic Pinocchio model for independent coordinates ``q``.
+
+        The base quaternion is normalised: an integrator's intermediate states carry
+        quaternions slightly off unit length, and the attitude they stand for is the unit one.
+        """
         joints = self.coupling.matrix @ q[self._nb_q :] + self.coupling.offset
         if self.floating:
-            return np.concatenate([q[:7], joints])
+            head = q[:7].copy()
+            head[3:7] /= np.linalg.norm(head[3:7])
+            return np.concatenate([head, joints])
         return joints
 
     def full_velocity(self, v: np.ndarray) -> np.ndarray:
@@ -309,31 +314,22 @@ class RobotModel:
     def dynamics_terms(self, q: np.ndarray, v: np.ndarray):
         """``(M(q), h(q, q̇))`` without input checks: the simulation's hot path."""
         qf, vf = self.full_configuration(q), self.full_velocity(v)
-        mass = self._cached_mass(q, qf)
+        mass = self._project(np.array(pin.crba(self.pin_model, self.pin_data, qf)))
         bias = np.array(pin.nonLinearEffects(self.pin_model, self.pin_data, qf, vf))
         return mass, self._project(bias)
 
-    def control_terms(self, q: np.ndarray, v: np.ndarray):
-        """``(M, C, g)`` without input checks, for control laws in the simulation loop."""
+    def coriolis_gravity(self, q: np.ndarray, v: np.ndarray):
+        """``(C(q, q̇), g(q))`` without input checks, for control laws in the simulation loop."""
         qf, vf = self.full_configuration(q), self.full_velocity(v)
-        mass = self._cached_mass(q, qf)
         cor = np.array(pin.computeCoriolisMatrix(self.pin_model, self.pin_data, qf, vf))
         grav = np.array(pin.computeGeneralizedGravity(self.pin_model, self.pin_data, qf))
-        return mass, self._project(cor), self._project(grav)
-
-    def _cached_mass(self, q: np.ndarray, qf: np.ndarray) -> np.ndarray:
-        # A plant and a controller on the same model ask for M at the same q in turn.
-        key = q.tobytes()
-        if self._mass_cache is not None and self._mass_cache[0] == key:
-            return self._mass_cache[1]
-        mass = self._project(np.array(pin.crba(self.pin_model, self.pin_data, qf)))
-        self._mass_cache = (key, mass)
-        return mass
+        return self._project(cor), self._project(grav)
 
     def mass_matrix(self, q) -> np.ndarray:
         """Joint-space inertia ``M(q)`` (nv × nv, symmetric positive definite)."""
         q = self.check_q(q)
-        return self._cached_mass(q, self.full_configuration(q)).copy()
+        full = pin.crba(self.pin_model, self.pin_data, self.full_configuration(q))
+        return self._project(np.array(full))
 
     def nonlinear_effects(self, q, v) -> np.ndarray:
         """``C(q, q̇) q̇ + g(q)``: the thesis's ``−n``."""

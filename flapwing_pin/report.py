@@ -270,8 +270,8 @@ NOTES = """\
   function (docs/controllers.md). The library's default is the derivation's form; the variant
   table shows what it does on e3.
 - **Integrator.** The thesis ran Simulink's ode113. Its gains make the loop stiff (G_D = I on
-  joint inertias near 1.5e-5 kg m²), so our runs use the two-stage Rosenbrock W-method ROS2 at
-  0.25 ms; benchmarks/bench_sim.py compares it with RK4 at 20 µs and scipy's solve_ivp.
+  joint inertias near 1.5e-5 kg m²), so our runs use the Rosenbrock W-method ROS34PW2 at 1 ms,
+  within 7e-5 rad of RK4 at 20 µs over the whole run (benchmarks/bench_sim.py).
 - **Total lift** is Σ L_i, the sum of the sections' lift magnitudes, as the thesis plots it.
 - **Parameters updated** counts Ω̂ entries that moved by more than 1 % of their initial value at
   any time of the run.

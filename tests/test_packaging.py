@@ -34,6 +34,39 @@ def test_wheel_contains_data_and_works_without_the_checkout(tmp_path):
     assert float(lines[1]) > 0 and lines[2] == "e3"
 
 
+def test_read_only_install_compiles_the_kernel_into_the_user_cache(tmp_path):
+    """Without a writable package folder the kernel is cached in the user's cache folder.
+
+    The package's ``__pycache__`` is made a file, so no folder can be made there whoever runs
+    the test (root ignores a read-only mode, which is set as well).
+    """
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w",
+                            str(tmp_path / "dist"), str(ROOT)], capture_output=True, text=True,
+                           timeout=600)
+    assert build.returncode == 0, build.stderr[-2000:]
+    site = tmp_path / "site"
+    zipfile.ZipFile(next((tmp_path / "dist").glob("flapwing_pin-*.whl"))).extractall(site)
+    (site / "flapwing_pin" / "sim" / "compiled" / "__pycache__").write_text("not a folder")
+    for path in sorted(site.rglob("*"), reverse=True):
+        path.chmod(0o555 if path.is_dir() else 0o444)
+    user_cache = tmp_path / "user-cache"
+    code = ("from flapwing_pin.sim.experiment import build_simulation, load_experiment; "
+            "r = build_simulation(load_experiment('e3', ['simulation.duration=0.005'])).run(); "
+            "print(r.info['backend']['name'], r.status)")
+    env = {"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path),
+           "XDG_CACHE_HOME": str(user_cache)}
+    try:
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             cwd=tmp_path, env=env, timeout=900)
+    finally:
+        for path in site.rglob("*"):
+            path.chmod(0o755 if path.is_dir() else 0o644)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.split() == ["compiled", "ok"]
+    assert list((user_cache / "flapwing_pin").rglob("*.nbi"))
+    assert "compiling the simulation kernel" in run.stderr
+
+
 def test_demo_command_writes_metrics_figures_and_animation(tmp_path):
     from flapwing_pin.cli import main
 

@@ -8,7 +8,9 @@ from .coefficients import (
     BasisCoefficients,
     CallableCoefficients,
     CoefficientModel,
+    CombinedCoefficients,
     OmegaLayout,
+    StallCoefficients,
     stall_coefficients,
 )
 from .quasi_steady import (
@@ -31,10 +33,12 @@ __all__ = [
     "BasisCoefficients",
     "CallableCoefficients",
     "CoefficientModel",
+    "CombinedCoefficients",
     "HatBasis",
     "OmegaLayout",
     "QuasiSteadyAero",
     "SectionState",
+    "StallCoefficients",
     "Wind",
     "WingSection",
     "stall_coefficients",

@@ -50,7 +50,6 @@ class HatBasis:
         check_choice(self.end_policy, END_POLICIES, "end policy")
         object.__setattr__(self, "nodes", tuple(float(x) for x in nodes))
         object.__setattr__(self, "_nodes", nodes)
-        object.__setattr__(self, "_last", None)
 
     @classmethod
     def uniform(cls, start_deg: float, stop_deg: float, step_deg: float,
@@ -78,14 +77,7 @@ class HatBasis:
 
     def __call__(self, alpha) -> np.ndarray:
         """``φ(α)``: shape ``alpha.shape + (K,)``."""
-        a = np.asarray(alpha, dtype=float)
-        # The plant's forces and the controller's regressor evaluate the same angles in turn.
-        key = (a.shape, a.tobytes())
-        if self._last is not None and self._last[0] == key:
-            return self._last[1].copy()
-        out = self._evaluate(a)
-        object.__setattr__(self, "_last", (key, out))
-        return out.copy()
+        return self._evaluate(np.asarray(alpha, dtype=float))
 
     def _evaluate(self, a: np.ndarray) -> np.ndarray:
         nodes = self._nodes

@@ -1,9 +1,10 @@
 """Lift and drag coefficient models ``c_L(α), c_D(α)``, one pair per wing section.
 
-Two kinds: :class:`BasisCoefficients`, the thesis's hat-basis expansion, linear in the
-parameter vector Ω (what the adaptive controllers estimate); and :class:`CallableCoefficients`,
-any functions of α, so that a "true" plant can have aerodynamics the controller's basis
-cannot represent.
+:class:`BasisCoefficients` is the thesis's hat-basis expansion, linear in the parameter vector
+Ω (what the adaptive controllers estimate). A "true" plant may also have aerodynamics the
+controller's basis cannot represent: :class:`StallCoefficients` (a smooth stall model),
+:class:`CallableCoefficients` (any functions of α) and :class:`CombinedCoefficients` (lift of
+one model, drag of another).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import FlapwingValueError
+from ..errors import FlapwingTypeError, FlapwingValueError
 from .basis import HatBasis
 
 # The thesis's "true" coefficients at the nine nodes of HatBasis.thesis() (S1223 data,
@@ -157,24 +158,63 @@ class CallableCoefficients(CoefficientModel):
         return self._apply(self.lift, alpha), self._apply(self.drag, alpha)
 
 
-def stall_coefficients(cl_alpha: float = 2 * math.pi, alpha_stall_deg: float = 15.0,
-                       cd0: float = 0.03, cl0: float = 0.2) -> CallableCoefficients:
+@dataclass(frozen=True)
+class StallCoefficients(CoefficientModel):
     """A smooth thin-aerofoil lift curve with stall and a flat-plate drag rise.
 
     ``c_L = (c_L0 + c_Lα α) σ + 2 sin α cos α (1 − σ)``, blending the attached-flow line into
     flat-plate lift with ``σ = 1 / (1 + exp(8 (|α| − α_s)/α_s))``; ``c_D = c_D0 + 2 sin² α``.
     Outside any hat basis (it is smooth and keeps changing past ±22.5°), it is the kind of truth
-    a basis-limited controller cannot represent exactly.
+    a basis-limited controller cannot represent exactly. The same model on every section.
     """
-    alpha_s = math.radians(alpha_stall_deg)
 
-    def lift(alpha):
+    cl_alpha: float = 2 * math.pi  # [1/rad] lift slope of the attached flow
+    alpha_stall: float = math.radians(15.0)  # [rad]
+    cd0: float = 0.03  # zero-lift drag
+    cl0: float = 0.2  # lift at α = 0
+
+    def __post_init__(self):
+        for name in ("cl_alpha", "alpha_stall", "cd0", "cl0"):
+            if not math.isfinite(getattr(self, name)):
+                raise FlapwingValueError(f"stall model: {name} must be finite, got "
+                                         f"{getattr(self, name)!r}")
+        if not self.alpha_stall > 0.0:
+            raise FlapwingValueError(f"stall angle must be > 0 rad, got {self.alpha_stall}")
+
+    def lift(self, alpha) -> np.ndarray:
+        """``c_L(α)``."""
         alpha = np.asarray(alpha, dtype=float)
-        sigma = 1.0 / (1.0 + np.exp(8.0 * (np.abs(alpha) - alpha_s) / alpha_s))
-        return (cl0 + cl_alpha * alpha) * sigma + 2.0 * np.sin(alpha) * np.cos(alpha) * (1 - sigma)
+        sigma = 1.0 / (1.0 + np.exp(8.0 * (np.abs(alpha) - self.alpha_stall) / self.alpha_stall))
+        return ((self.cl0 + self.cl_alpha * alpha) * sigma
+                + 2.0 * np.sin(alpha) * np.cos(alpha) * (1 - sigma))
 
-    def drag(alpha):
+    def drag(self, alpha) -> np.ndarray:
+        """``c_D(α)``."""
         alpha = np.asarray(alpha, dtype=float)
-        return cd0 + 2.0 * np.sin(alpha) ** 2
+        return self.cd0 + 2.0 * np.sin(alpha) ** 2
 
-    return CallableCoefficients(lift, drag)
+    def coefficients(self, alpha):
+        """Stall-model lift and drag of every section."""
+        return self.lift(alpha), self.drag(alpha)
+
+
+class CombinedCoefficients(CoefficientModel):
+    """Lift from one coefficient model and drag from another (e.g. stall lift, hat drag)."""
+
+    def __init__(self, lift: CoefficientModel, drag: CoefficientModel):
+        for name, model in (("lift", lift), ("drag", drag)):
+            if not isinstance(model, CoefficientModel):
+                raise FlapwingTypeError(
+                    f"{name} must be a CoefficientModel, got {type(model).__name__}")
+        self.lift_model, self.drag_model = lift, drag
+
+    def coefficients(self, alpha):
+        """``c_L`` of the lift model, ``c_D`` of the drag model."""
+        return self.lift_model.coefficients(alpha)[0], self.drag_model.coefficients(alpha)[1]
+
+
+def stall_coefficients(cl_alpha: float = 2 * math.pi, alpha_stall_deg: float = 15.0,
+                       cd0: float = 0.03, cl0: float = 0.2) -> StallCoefficients:
+    """:class:`StallCoefficients` with the stall angle in degrees."""
+    return StallCoefficients(float(cl_alpha), math.radians(float(alpha_stall_deg)), float(cd0),
+                             float(cl0))

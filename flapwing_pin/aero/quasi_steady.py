@@ -172,7 +172,6 @@ class QuasiSteadyAero:
         self._frame_ids = [model.frame_id(dh_frame_name(s.link)) for s in self.sections]
         self._offsets = np.array([s.ac for s in self.sections], dtype=float)
         self._rot_link_b = np.array([s.rotation for s in self.sections], dtype=float)
-        self._last = None
 
     @property
     def n_sections(self) -> int:
@@ -186,13 +185,7 @@ class QuasiSteadyAero:
         """
         if check:
             q, v = self.model.check_q(q), self.model.check_v(v)
-        # The plant and a controller sharing this model ask for the same state in turn.
-        key = (t, q.tobytes(), v.tobytes())
-        if self._last is not None and self._last[0] == key:
-            return self._last[1]
-        state = self._kinematics(self.model.full_configuration(q), v, t)
-        self._last = (key, state)
-        return state
+        return self._kinematics(self.model.full_configuration(q), v, t)
 
     def _kinematics(self, qf: np.ndarray, v: np.ndarray, t: float) -> SectionState:
         positions, rot_link, jac = self.model._point_kinematics(qf, self._frame_ids, self._offsets)

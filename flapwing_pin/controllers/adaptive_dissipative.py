@@ -53,14 +53,16 @@ class AdaptiveDissipative(AdaptiveController):
         self._adapt, self._weight = ((inverse, self.GOmega) if update == "inverse"
                                      else (self.GOmega, inverse))
 
-    def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None):
+    def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None, terms=None):
         """Eq. C4."""
         e, ed = errors(q, v, ref)
         v_r = ref.v - self.Lambda @ e
         a_r = ref.a - self.Lambda @ ed
         sigma = ed + self.Lambda @ e
-        M, C, g = self.model.control_terms(q, v)
-        Y = self.aero.regressor(self.aero.kinematics(q, v, t, check=False))
+        terms = terms or self.terms(t, q, v)
+        M = terms.mass
+        C, g = self.model.coriolis_gravity(q, v)
+        Y = self.aero.regressor(terms.sections)
         tau = M @ a_r + C @ v_r + g - self.GD @ sigma - Y @ omega_hat
         rate = np.where(self.estimated, self._adapt @ (Y.T @ sigma), 0.0)
         lyap = 0.5 * sigma @ M @ sigma
@@ -69,6 +71,11 @@ class AdaptiveDissipative(AdaptiveController):
             lyap += 0.5 * err @ self._weight @ err
         return ControlOutput(tau=tau, omega_rate=rate, lyapunov=float(lyap),
                              extras={"sigma": sigma, "Y_omega_hat": Y @ omega_hat})
+
+    def velocity_jacobian(self, t, q, v, ref, terms=None):
+        """``−Λ − M⁻¹ G_D``: the closed loop ``M σ̇ + (C + G_D) σ = Y Ω̃`` without the small C."""
+        mass = terms.mass if terms is not None else self.model.dynamics_terms(q, v)[0]
+        return -self.Lambda - np.linalg.solve(mass, self.GD)
 
     def settings(self):
         """Gains (G_Ω summarised by its diagonal when it is diagonal)."""

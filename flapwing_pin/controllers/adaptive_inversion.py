@@ -41,10 +41,10 @@ class AdaptiveInversion(AdaptiveController):
             raise FlapwingValueError(f"learning gain gamma must be > 0, got {gamma}")
         self.gamma = float(gamma)
 
-    def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None):
+    def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None, terms=None):
         """Eq. C3."""
         e, ed = errors(q, v, ref)
-        M, h, Y = self.joint_dynamics(t, q, v)
+        M, h, Y = self.joint_dynamics(t, q, v, terms)
         minv_ed = np.linalg.solve(M, ed)
         tau = M @ (ref.a - self.G0 @ e - self.G1 @ ed) - Y @ omega_hat + h
         rate = np.where(self.estimated, Y.T @ minv_ed, 0.0) / self.gamma
@@ -55,10 +55,14 @@ class AdaptiveInversion(AdaptiveController):
         return ControlOutput(tau=tau, omega_rate=rate, lyapunov=float(lyap),
                              extras={"Y_omega_hat": Y @ omega_hat})
 
-    def joint_dynamics(self, t, q, v):
+    def joint_dynamics(self, t, q, v, terms=None):
         """``(M, h, Y)`` of the joint equations ``M q̈ + h = τ + Y Ω`` the law inverts."""
-        M, h = self.model.dynamics_terms(q, v)
-        return M, h, self.aero.regressor(self.aero.kinematics(q, v, t, check=False))
+        terms = terms or self.terms(t, q, v)
+        return terms.mass, terms.bias, self.aero.regressor(terms.sections)
+
+    def velocity_jacobian(self, t, q, v, ref, terms=None):
+        """``−G1``: the error dynamics ``q̃̈ + G1 q̃̇ + G0 q̃ = M⁻¹ Y Ω̃``."""
+        return -self.G1
 
     def settings(self):
         """Gains."""

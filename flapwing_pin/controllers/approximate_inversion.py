@@ -77,20 +77,33 @@ class ApproximateInversion(Controller):
         lam_q = np.linalg.eigvalsh(self.Q).min()
         return float(lam_p * self.k * self.epsilon / (2.0 * lam_q))
 
-    def error_bound(self) -> float:
-        """Bound on ``‖X‖`` implied by :meth:`invariant_level`: ``sqrt(c*/λ_min(P))``."""
-        return float(np.sqrt(self.invariant_level() / np.linalg.eigvalsh(self.P).min()))
-
-    def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None):
+    def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None, terms=None):
         """Eq. C2."""
         e, ed = errors(q, v, ref)
         X = np.concatenate([e, ed])
         u = self.switching_term(X)
         nu = ref.a - self.G0 @ e - self.G1 @ ed
-        M, h = self.model.dynamics_terms(q, v)
-        tau = M @ (nu + u) + h
+        terms = terms or self.terms(t, q, v)
+        tau = terms.mass @ (nu + u) + terms.bias
         return ControlOutput(tau=tau, omega_rate=np.empty(0), lyapunov=float(X @ self.P @ X),
                              extras={"u": u, "w_norm": float(np.linalg.norm(self._DtP @ X))})
+
+    def velocity_jacobian(self, t, q, v, ref, terms=None):
+        """``−G1 + ∂u/∂q̃̇``: the nominal error dynamics plus the switching term's slope.
+
+        ``∂u/∂q̃̇ = −(k/ε) P22`` inside the boundary layer, ``−k (I − ŵŵᵀ) P22/‖w‖`` outside
+        (``w = DᵀPX``, ``P22`` the velocity block of P).
+        """
+        jac = -self.G1
+        e, ed = errors(q, v, ref)
+        w = self._DtP @ np.concatenate([e, ed])
+        norm = float(np.linalg.norm(w))
+        if self.mode == "none" or norm == 0.0:
+            return jac
+        p22 = self.P[self.n :, self.n :]
+        if self.mode == "soft" and norm < self.epsilon:
+            return jac - (self.k / self.epsilon) * p22
+        return jac - self.k * (p22 - np.outer(w, w @ p22) / norm**2) / norm
 
     def settings(self):
         """Gains and switching options."""

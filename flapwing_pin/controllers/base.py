@@ -30,6 +30,20 @@ class Reference:
 
 
 @dataclass(frozen=True)
+class ModelTerms:
+    """A model's terms at one state, computed once per evaluation and handed to a law.
+
+    The simulation computes them for the plant and passes them to a controller whose model
+    (and aerodynamic model) is the plant's and which measures the true state, so nothing is
+    computed twice; a law handed ``None`` computes its own.
+    """
+
+    mass: np.ndarray  # M(q)
+    bias: np.ndarray  # h = C q̇ + g
+    sections: object = None  # aero.SectionState of the law's aerodynamic model, or None
+
+
+@dataclass(frozen=True)
 class ControlOutput:
     """What a controller returns at one instant."""
 
@@ -73,12 +87,30 @@ class Controller(ABC):
     @abstractmethod
     def control(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference,
                 omega_hat: np.ndarray | None = None,
-                omega_true: np.ndarray | None = None) -> ControlOutput:
+                omega_true: np.ndarray | None = None,
+                terms: ModelTerms | None = None) -> ControlOutput:
         """Torques, estimate update and Lyapunov value at one instant.
 
         ``omega_true``, when the plant's coefficients are known (simulations), completes the
         parameter-error term of adaptive Lyapunov functions; without it that term is left out.
+        ``terms``: the law's model terms at ``(q, q̇)`` when the caller has them already.
         """
+
+    def velocity_jacobian(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference,
+                          terms: ModelTerms | None = None) -> np.ndarray | None:
+        """The cheap ``∂q̈_j/∂q̇_j`` (n × n) of the closed loop's stiff part, or ``None``.
+
+        Rosenbrock W-methods use it in their matrix ``W`` (docs/simulation.md); ``None`` makes
+        the simulation difference the closed loop instead.
+        """
+        return None
+
+    def terms(self, t: float, q: np.ndarray, v: np.ndarray) -> ModelTerms:
+        """The law's model terms at ``(q, q̇)`` (``M``, ``h`` and its aero section state)."""
+        mass, bias = self.model.dynamics_terms(q, v)
+        aero = getattr(self, "aero", None)
+        return ModelTerms(mass, bias,
+                          None if aero is None else aero.kinematics(q, v, t, check=False))
 
     def compute(self, t: float, q, v, ref: Reference, omega_hat=None,
                 omega_true=None) -> ControlOutput:

@@ -39,17 +39,21 @@ class ComputedTorque(Controller):
         self.aero = aero
         self.coefficients = coefficients
 
-    def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None):
+    def control(self, t, q, v, ref: Reference, omega_hat=None, omega_true=None, terms=None):
         """Eq. C1."""
         e, ed = errors(q, v, ref)
         nu = ref.a - self.G0 @ e - self.G1 @ ed
-        M, h = self.model.dynamics_terms(q, v)
-        tau = M @ nu + h
+        terms = terms or self.terms(t, q, v)
+        tau = terms.mass @ nu + terms.bias
         if self.aero is not None:
-            state = self.aero.kinematics(q, v, t, check=False)
+            state = terms.sections
             tau -= self.aero.generalized_force(state, self.aero.forces(state, self.coefficients))
         lyap = 0.5 * ed @ ed + 0.5 * e @ self.G0 @ e
         return ControlOutput(tau=tau, omega_rate=np.empty(0), lyapunov=float(lyap))
+
+    def velocity_jacobian(self, t, q, v, ref, terms=None):
+        """``−G1``: the error dynamics ``q̃̈ + G1 q̃̇ + G0 q̃ = 0``."""
+        return -self.G1
 
     def settings(self):
         """Gains as lists."""

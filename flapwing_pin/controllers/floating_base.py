@@ -39,10 +39,10 @@ class FloatingBaseInversion(AdaptiveInversion):
                 "(use AdaptiveInversion)")
         super().__init__(model, aero, G0, G1, gamma, estimated)
 
-    def joint_dynamics(self, t, q, v):
+    def joint_dynamics(self, t, q, v, terms=None):
         """``(M̄, h̄, Ȳ)``: the joint equations after eliminating the base acceleration."""
-        M, h = self.model.dynamics_terms(q, v)
-        Y = self.aero.regressor(self.aero.kinematics(q, v, t, check=False))
+        terms = terms or self.terms(t, q, v)
+        M, h, Y = terms.mass, terms.bias, self.aero.regressor(terms.sections)
         Mbb, Mbj, Mjj = M[:6, :6], M[:6, 6:], M[6:, 6:]
         # One solve for all three couplings: M_bb⁻¹ [M_bj, h_b, Y_b].
         coupled = np.linalg.solve(Mbb, np.column_stack([Mbj, h[:6], Y[:6]]))

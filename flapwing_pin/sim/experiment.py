@@ -22,7 +22,7 @@ from ..aero.coefficients import (
     THESIS_OMEGA_DRAG,
     THESIS_OMEGA_LIFT,
     BasisCoefficients,
-    CallableCoefficients,
+    CombinedCoefficients,
     OmegaLayout,
     stall_coefficients,
 )
@@ -124,17 +124,18 @@ def _truth(aero: QuasiSteadyAero, aero_cfg: dict):
     k = aero.basis.size
     if "stall" in (lift, drag):
         stall = stall_coefficients(**aero_cfg.get("stall", {}))
-        basis = aero.basis
+        layout = aero.layout
 
-        def pick(kind, omega, stall_fn):
+        def pick(kind):
             if kind == "stall":
-                return stall_fn
-            if kind == "zero":
-                return lambda a: np.zeros_like(np.asarray(a, dtype=float))
-            return lambda a: basis.evaluate(a, omega)
+                return stall
+            return BasisCoefficients(layout, layout.from_blocks(
+                THESIS_OMEGA_LIFT if kind == "thesis" else np.zeros(k),
+                THESIS_OMEGA_DRAG if kind == "thesis" else np.zeros(k)))
 
-        return CallableCoefficients(pick(lift, THESIS_OMEGA_LIFT, stall.lift),
-                                    pick(drag, THESIS_OMEGA_DRAG, stall.drag)), None
+        if lift == drag:
+            return stall, None
+        return CombinedCoefficients(pick(lift), pick(drag)), None
     node_lift = np.asarray(THESIS_OMEGA_LIFT if lift == "thesis" else np.zeros(k))
     node_drag = np.asarray(THESIS_OMEGA_DRAG if drag == "thesis" else np.zeros(k))
     if node_lift.size != k:
@@ -276,12 +277,13 @@ def build_simulation(cfg: dict) -> Simulation:
     control_dt = s.get("control_dt")
     settings = SimulationSettings(
         duration=float(s.get("duration", 10.0)),
-        dt=float(s.get("dt", 2.5e-4)),
-        integrator=str(s.get("integrator", "ros2")),
+        dt=float(s.get("dt", 1e-3)),
+        integrator=str(s.get("integrator", "ros34pw2")),
         control_dt=None if control_dt in (None, 0, 0.0) else float(control_dt),
         log_dt=float(s.get("log_dt", 1e-3)),
         velocity_bound=float(s.get("velocity_bound", 200.0)),
         stop_at_joint_limits=bool(s.get("stop_at_joint_limits", True)),
+        backend=str(s.get("backend", "compiled")),
     )
     q0 = np.radians(s["q0_deg"]) if "q0_deg" in s else None
     v0 = None

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..aero.coefficients import CoefficientModel
 from ..aero.quasi_steady import AeroForces, QuasiSteadyAero, SectionState
+from ..controllers.base import ModelTerms
 from ..errors import FlapwingTypeError, FlapwingValueError
 from ..model import RobotModel
 
@@ -54,16 +55,25 @@ class Plant:
                 raise FlapwingValueError(f"torque limits must be > 0 N m, got {limit}")
             self.torque_limit = limit.copy()
 
-    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> PlantStep:
-        """Accelerations and aerodynamic outputs at one state, no input checks (hot path)."""
+    def terms(self, t: float, q: np.ndarray, v: np.ndarray) -> ModelTerms:
+        """``M``, ``h`` and the section state at ``(t, q, q̇)`` (no input checks: hot path)."""
+        mass, bias = self.model.dynamics_terms(q, v)
+        state = None if self.aero is None else self.aero.kinematics(q, v, t, check=False)
+        return ModelTerms(mass, bias, state)
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+             terms: ModelTerms | None = None) -> PlantStep:
+        """Accelerations and aerodynamic outputs at one state, no input checks (hot path).
+
+        ``terms``: :meth:`terms` at the same state, when the caller has computed them.
+        """
         if self.torque_limit is not None:
             tau = np.clip(tau, -self.torque_limit, self.torque_limit)
-        mass, bias = self.model.dynamics_terms(q, v)
-        rhs = self.model.actuation_matrix @ tau - bias
-        state = forces = q_a = None
+        terms = terms or self.terms(t, q, v)
+        rhs = self.model.actuation_matrix @ tau - terms.bias
+        forces = q_a = None
         if self.aero is not None:
-            state = self.aero.kinematics(q, v, t, check=False)
-            forces = self.aero.forces(state, self.coefficients)
-            q_a = self.aero.generalized_force(state, forces)
+            forces = self.aero.forces(terms.sections, self.coefficients)
+            q_a = self.aero.generalized_force(terms.sections, forces)
             rhs = rhs + q_a
-        return PlantStep(np.linalg.solve(mass, rhs), tau, q_a, state, forces)
+        return PlantStep(np.linalg.solve(terms.mass, rhs), tau, q_a, terms.sections, forces)

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .._validate import as_vector
+from .._validate import as_vector, check_choice
 from ..controllers.base import Controller
 from ..errors import FlapwingValueError
 from .integrators import get_integrator
@@ -29,17 +29,27 @@ from .trajectory import Trajectory
 log = logging.getLogger(__name__)
 
 
+BACKENDS = ("compiled", "numpy")
+
+
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Time stepping, logging and divergence checks."""
+    """Time stepping, logging, divergence checks and the backend that runs the loop.
+
+    ``backend="compiled"`` runs the loop in the compiled kernel (:mod:`.compiled`) and falls
+    back to the NumPy path, with a logged notice, for what the kernel does not cover (a Python
+    wind or coefficient function, a user's own controller or trajectory); ``"numpy"`` runs
+    the readable reference path.
+    """
 
     duration: float = 10.0  # [s]
-    dt: float = 2e-5  # [s] integration step
-    integrator: str = "rk4"
+    dt: float = 1e-3  # [s] integration step
+    integrator: str = "ros34pw2"
     control_dt: float | None = None  # [s] controller period (zero-order hold); None: every stage
     log_dt: float = 1e-3  # [s] logging period (rounded to a whole number of steps)
     velocity_bound: float = 200.0  # [rad/s] |q̇| above this counts as divergence
     stop_at_joint_limits: bool = True  # leaving the URDF joint limits counts as divergence
+    backend: str = "compiled"
 
     def __post_init__(self):
         for name in ("duration", "dt", "log_dt", "velocity_bound"):
@@ -53,6 +63,7 @@ class SimulationSettings:
                 f"control_dt must be >= dt = {self.dt} s, got {self.control_dt!r}"
             )
         get_integrator(self.integrator)
+        check_choice(self.backend, BACKENDS, "simulation backend")
 
     @property
     def steps(self) -> int:
@@ -130,9 +141,10 @@ class Simulation:
         self._nq, self._nv, self._np = model.nq, model.nv, p
         self.q_slice = slice(0, model.nq)
         self.v_slice = slice(model.nq, model.nq + model.nv)
-        self.integrator_cache = {}
+        # The law gets the plant's terms when it has the plant's model and aerodynamic model.
+        law_aero = getattr(controller, "aero", None)
+        self.shares_terms = controller.model is model and law_aero in (None, plant.aero)
         self._held = None
-        self._step_q = self.q0
         self._step = 0
         self.experiment = None
         self.noise = None
@@ -154,18 +166,24 @@ class Simulation:
     def _evaluate(self, t, x, record=False):
         q, v, omega_hat = self._split(x)
         ref = self.trajectory(t)
+        terms = self.plant.terms(t, q, v)
         if self._held is not None:
             out = self._held
         else:
-            qm, vm = self._measured(q, v)
-            out = self.controller.control(t, qm, vm, ref, omega_hat,
-                                          self._lyapunov_omega if record else None)
-        step = self.plant.step(t, q, v, out.tau)
+            out = self._control(t, q, v, ref, omega_hat, record, terms)
+        step = self.plant.step(t, q, v, out.tau, terms)
         dx = np.concatenate([self.model.configuration_rate(q, v), step.acceleration,
                              out.omega_rate])
         if record:
             return dx, (ref, out, step)
         return dx
+
+    def _control(self, t, q, v, ref, omega_hat, with_true, plant_terms):
+        """The law at the measured state; it reuses the plant's terms when they are its own."""
+        qm, vm = self._measured(q, v)
+        shared = plant_terms if self.shares_terms and self.noise is None else None
+        return self.controller.control(t, qm, vm, ref, omega_hat,
+                                       self._lyapunov_omega if with_true else None, shared)
 
     def _measured(self, q, v):
         """What the controller sees: the state plus this step's measurement noise."""
@@ -177,16 +195,27 @@ class Simulation:
         vm[-n:] += self.noise[1][self._step]
         return qm, vm
 
-    # -- the interface integration schemes use ------------------------------------------
+    # -- the interface integration schemes use (integrators.System) ---------------------
 
     def f(self, t, x):
         """``ẋ = f(t, x)`` of the closed loop."""
         return self._evaluate(t, x)
 
     def velocity_jacobian(self, t, x, fx):
-        """``∂q̈/∂q̇`` of the closed loop by forward differences (for implicit schemes)."""
+        """``∂q̈/∂q̇``: the law's cheap Jacobian on the joints, else forward differences."""
+        q, v, _ = self._split(x)
+        qm, vm = self._measured(q, v)
+        ref = self.trajectory(t)
+        terms = None
+        if self.shares_terms and self.noise is None:
+            terms = self.plant.terms(t, q, v)
+        joints = self.controller.velocity_jacobian(t, qm, vm, ref, terms)
+        if joints is not None:
+            jac = np.zeros((self._nv, self._nv))
+            n = self.model.n_joints
+            jac[-n:, -n:] = joints
+            return jac
         v_sl = self.v_slice
-        v = x[v_sl]
         jac = np.empty((v.size, v.size))
         for j in range(v.size):
             h = 1e-6 * max(1.0, abs(v[j]))
@@ -195,9 +224,9 @@ class Simulation:
             jac[:, j] = (self._evaluate(t, xp)[v_sl] - fx[v_sl]) / h
         return jac
 
-    def configuration_rate_of(self, v):
-        """``∂q̇/∂q̇ · v`` at the current step's configuration (``q̇`` is linear in ``v``)."""
-        return self.model.configuration_rate(self._step_q, v)
+    def configuration_rate_of(self, q, v):
+        """``∂q̇/∂v · v`` at the configuration ``q`` (``q̇`` is linear in ``v``)."""
+        return self.model.configuration_rate(q, v)
 
     # -- logging -------------------------------------------------------------------------
 
@@ -270,15 +299,32 @@ class Simulation:
     def run(self, progress=None) -> SimulationResult:
         """Integrate to the end (or to divergence) and return the result.
 
-        ``progress``, if given, is called as ``progress(done_fraction)`` about 100 times.
+        ``progress``, if given, is called as ``progress(done_fraction)`` about 100 times. The
+        settings' backend decides the path; a compiled run that the kernel does not cover
+        falls back to NumPy with a logged notice, recorded in ``result.info["backend"]``.
         """
+        backend = {"name": "numpy", "fallback": None}
+        if self.settings.backend == "compiled":
+            from .compiled import CompiledLoop, Unsupported
+
+            try:
+                loop = CompiledLoop(self)
+            except Unsupported as why:
+                backend["fallback"] = str(why)
+                log.warning("the compiled kernel does not cover %s: running the NumPy path", why)
+            else:
+                return loop.run(progress)
+        result = self._run_numpy(progress)
+        result.info["backend"] = backend
+        return result
+
+    def _run_numpy(self, progress=None) -> SimulationResult:
         s = self.settings
-        scheme = get_integrator(s.integrator)
+        stepper = get_integrator(s.integrator).stepper(self, s.dt)
         steps, every, hold = s.steps, s.log_every, s.hold_steps
         logs = self._new_log(steps // every + 1)
         x = np.concatenate([self.q0, self.v0, self.omega0])
         row, status, message = 0, "ok", ""
-        self.integrator_cache = {}
         report_every = max(1, steps // 100)
         start = time.perf_counter()
         t = 0.0
@@ -289,10 +335,8 @@ class Simulation:
                 if s.control_dt is not None and k % hold == 0:
                     self._held = None
                     q, v, omega_hat = self._split(x)
-                    self._step = k
-                    qm, vm = self._measured(q, v)
-                    self._held = self.controller.control(t, qm, vm, self.trajectory(t),
-                                                         omega_hat, self._lyapunov_omega)
+                    self._held = self._control(t, q, v, self.trajectory(t), omega_hat, True,
+                                               self.plant.terms(t, q, v))
                 # The first stage is also the logged sample; only logged steps pay for the
                 # record (and the adaptive laws' Lyapunov function).
                 if k % every == 0:
@@ -303,8 +347,7 @@ class Simulation:
                     k1 = self._evaluate(t, x)
                 if k == steps:
                     break
-                self._step_q = x[: self._nq]
-                x_new = scheme.step(self, t, x, s.dt, k1)
+                x_new = stepper.step(t, x, k1)
                 x_new[: self._nq] = self.model.normalize(x_new[: self._nq])
                 why = self._divergence(x_new)
                 if why:

@@ -1,0 +1,237 @@
+"""A :class:`~flapwing_pin.sim.Simulation` run in the compiled kernel.
+
+:class:`CompiledLoop` copies everything the run needs into the kernel's records once (the
+models from Pinocchio's, section frames, the law's gains, the wind, the trajectory, the
+integrator's coefficients), allocates every workspace and the log, and calls
+:func:`.loop.run_block` for blocks of steps, between which it reports progress and lets Python
+handle Ctrl-C. A part of a run the kernel does not cover raises :class:`~.tables.Unsupported`
+while the loop is being built, and the simulation falls back to the NumPy path.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+
+import numpy as np
+
+from ..integrators import ExplicitRungeKutta, get_integrator
+from ..result import SimulationResult, run_info
+from ..trajectory import ConstantTrajectory, SinusoidTrajectory
+from . import _jit, laws, loop
+from .records import LOOP, NEXT_STEP, PIVOTS, ROWS, Buffer, Loop, LoopSystem
+from .tables import (
+    Unsupported,
+    air_record,
+    hat_tables,
+    law_record,
+    model_record,
+    truth_record,
+)
+
+log = logging.getLogger(__name__)
+
+# Steps per call of the kernel: long enough to amortise the call, short enough that progress
+# and Ctrl-C stay responsive (a few tens of ms of work).
+BLOCK_STEPS = 2000
+
+
+def _trajectory(trajectory, n: int) -> tuple[np.ndarray, float]:
+    if type(trajectory) is SinusoidTrajectory:
+        rows = [trajectory.offsets, trajectory.amplitudes, trajectory.phases]
+        return np.array(rows, dtype=float), trajectory.omega
+    if type(trajectory) is ConstantTrajectory:
+        return np.array([trajectory.q, np.zeros(n), np.zeros(n)], dtype=float), 0.0
+    raise Unsupported(f"the trajectory {type(trajectory).__name__} (Python code)")
+
+
+def _tableau(name: str):
+    """``(kind, a, b, c, coupling, γ, refresh)`` of an integrator, as square arrays."""
+    scheme = get_integrator(name)
+    s = scheme.stages
+    a = np.zeros((s, s))
+    if isinstance(scheme, ExplicitRungeKutta):
+        for i, row in enumerate(scheme.a):
+            a[i, : len(row)] = row
+        return loop.EXPLICIT, a, scheme.b, scheme.c, np.zeros((s, s)), 1.0, 1
+    return (loop.ROSENBROCK, np.array(scheme.a), scheme.m, scheme.c, np.array(scheme.coupling),
+            scheme.gamma, scheme.refresh)
+
+
+class CompiledLoop:
+    """The run of a :class:`~flapwing_pin.sim.Simulation` in the compiled kernel.
+
+    Raises
+    ------
+    Unsupported
+        When a part of the run has no compiled counterpart (the simulation falls back).
+    """
+
+    def __init__(self, sim):
+        self.sim = sim
+        plant, controller = sim.plant, sim.controller
+        model = plant.model
+        n, nq, nv, p = model.n_joints, model.nq, model.nv, controller.n_params
+        plant_aero = plant.aero
+        n_sections = 0 if plant_aero is None else plant_aero.n_sections
+        law_aero = getattr(controller, "aero", None)
+        truth = truth_record(plant.coefficients, n_sections)
+        air = air_record(None if plant_aero is None else plant_aero.wind)
+        if law_aero is not None and plant_aero is not None and law_aero is not plant_aero:
+            other = air_record(law_aero.wind)
+            if not (np.array_equal(other.info, air.info)
+                    and np.array_equal(other.series, air.series)):
+                raise Unsupported("a controller whose aerodynamic model has another wind")
+        coefficients = getattr(controller, "coefficients", None)
+        if coefficients is not None and coefficients is not plant.coefficients:
+            raise Unsupported("computed torque cancelling other coefficients than the plant's")
+        n_hats = max(truth.info[0]["n_nodes"], law_aero.basis.size if law_aero else 2)
+        law = law_record(controller, nv, n_hats)
+        approximate = law.info[0]["law"] == laws.APPROXIMATE_INVERSION
+        plant_rec = model_record(model, plant_aero)
+        # The law reads the plant's terms when they are its own, the predicted model's terms
+        # (approximate inversion), or else its own model's.
+        shared = (sim.shares_terms and sim.noise is None) or approximate
+        if shared:
+            ctrl_rec = plant_rec
+        else:
+            ctrl_rec = model_record(controller.model, law_aero)
+        pred_rec = model_record(controller.model, None) if approximate else plant_rec
+        self.system = LoopSystem(plant_rec, ctrl_rec, pred_rec, law, truth, air)
+        self.loop = self._loop(shared, approximate, n, nq, nv, p, law_aero)
+
+    def _loop(self, shared, approximate, n, nq, nv, p, law_aero) -> Loop:
+        sim, settings = self.sim, self.sim.settings
+        plant, model = sim.plant, sim.model
+        kind, rk_a, rk_b, rk_c, ros_c, ros_gamma, refresh = _tableau(settings.integrator)
+        s = rk_a.shape[0]
+        nx = nq + nv + p
+        traj, omega = _trajectory(sim.trajectory, n)
+        hat_nodes, hat_policy = hat_tables(law_aero.basis if law_aero is not None else None)
+        n_hats = max(self.system.truth.info[0]["n_nodes"], hat_nodes.size)
+        info = np.zeros(1, dtype=LOOP)[0]
+        steps, every = settings.steps, settings.log_every
+        scalars = dict(
+            dt=settings.dt, steps=steps, log_every=every,
+            hold_steps=0 if settings.control_dt is None else settings.hold_steps,
+            integrator=kind, stages=s, ros_gamma=ros_gamma, refresh=refresh, nq=nq, nv=nv, n=n,
+            p=p, nx=nx, floating=model.floating, shared=shared, has_pred=approximate,
+            has_noise=sim.noise is not None, has_true=sim._lyapunov_omega is not None,
+            has_limit=plant.torque_limit is not None,
+            check_limits=settings.stop_at_joint_limits,
+            velocity_bound=settings.velocity_bound, traj_omega=omega,
+            log_hats=bool(p and sim._layout_matches()), hat_policy=hat_policy,
+            n_hat_nodes=hat_nodes.size, n_hats=n_hats)
+        for key, value in scalars.items():
+            info[key] = value
+        layout = Buffer()
+        for name, shape in (("rk_a", (s, s)), ("rk_b", s), ("rk_c", s), ("ros_c", (s, s)),
+                            ("traj", (3, n)), ("limit", n), ("lower", n), ("upper", n),
+                            ("omega_true", p), ("hat_nodes", hat_nodes.size), ("x", nx),
+                            ("x_new", nx), ("x_stage", nx), ("stages", (s, nx)),
+                            ("ref", (3, n)), ("q_meas", nq), ("v_meas", nv), ("q_rate", nq),
+                            ("tau_cmd", n), ("tau", n), ("law_out", n + p), ("hats", n_hats),
+                            ("q_a", nv), ("rhs", nv), ("jac", (nv, nv)), ("w_lu", (nv, nv)),
+                            ("detail", 3)):
+            info["o_" + name] = layout.add(name, shape)
+        values = {
+            "rk_a": rk_a, "rk_b": np.array(rk_b), "rk_c": np.array(rk_c), "ros_c": ros_c,
+            "traj": traj, "lower": model.lower_limits, "upper": model.upper_limits,
+            "hat_nodes": hat_nodes, "x": np.concatenate([sim.q0, sim.v0, sim.omega0]),
+        }
+        if plant.torque_limit is not None:
+            values["limit"] = plant.torque_limit
+        if sim._lyapunov_omega is not None:
+            values["omega_true"] = sim._lyapunov_omega
+        buf = layout.allocate(values)
+        # The log: every series of the NumPy path's log, as columns of one matrix.
+        template = sim._new_log(1)
+        self._columns = {}
+        width = 0
+        for name, column in template.items():
+            size = int(np.prod(column.shape[1:], dtype=int))
+            self._columns[name] = (width, column.shape[1:])
+            if "c_" + name in LOOP.names:
+                info["c_" + name] = width
+            width += size
+        for name in LOOP.names:
+            if name.startswith("c_") and name[2:] not in self._columns:
+                info[name] = width  # absent series: a spare column nobody reads
+        rows = steps // every + 1
+        log_matrix = np.full((rows, width + 1), np.nan)
+        noise = np.zeros((2, 0, n))
+        if sim.noise is not None:
+            noise = np.ascontiguousarray(np.stack([sim.noise[0], sim.noise[1]]), dtype=float)
+        ints = np.zeros(PIVOTS + nv, dtype=np.int64)
+        return Loop(np.array([info]), buf, ints, noise, log_matrix)
+
+    def run(self, progress=None) -> SimulationResult:
+        """Integrate to the end (or to divergence) and return the result."""
+        sim, system, lp = self.sim, self.system, self.loop
+        _announce_compilation()
+        steps = int(lp.info[0]["steps"])
+        block = max(1, min(BLOCK_STEPS, steps // 100 or 1))
+        status, message = "ok", ""
+        code = loop.RUNNING
+        start = time.perf_counter()
+        try:
+            while code == loop.RUNNING:
+                code = loop.run_block(system, lp, int(lp.ints[NEXT_STEP]) + block)
+                if progress is not None and code == loop.RUNNING:
+                    progress(min(1.0, lp.ints[NEXT_STEP] / max(steps, 1)))
+        except KeyboardInterrupt:
+            t = max(int(lp.ints[NEXT_STEP]) - 1, 0) * sim.settings.dt
+            status, message = "interrupted", f"interrupted at t = {t:.6g} s"
+        wall = time.perf_counter() - start
+        if code not in (loop.RUNNING, loop.FINISHED):
+            detail = Buffer.region(lp.buf, lp.info[0]["o_detail"], 3)
+            status = "diverged"
+            message = f"diverged at t = {detail[1]:.6g} s: {self._why(code, detail)}"
+            log.warning(message)
+        if progress is not None and status == "ok":
+            progress(1.0)
+        result = SimulationResult(series=self.series(), config=sim.describe(), status=status,
+                                  message=message, wall_time_s=wall, info=run_info())
+        result.info["backend"] = {"name": "compiled", "fallback": None}
+        return result
+
+    def series(self) -> dict:
+        """The logged rows so far, as the NumPy path's series."""
+        rows = int(self.loop.ints[ROWS])
+        out = {}
+        for name, (start, shape) in self._columns.items():
+            size = int(np.prod(shape, dtype=int))
+            block = self.loop.log[:rows, start : start + size]
+            out[name] = block.reshape((rows,) + tuple(shape)).copy()
+        return out
+
+    def _why(self, code: int, detail) -> str:
+        model = self.sim.model
+        where, value = int(self.loop.ints[2]), float(detail[0])
+        if code == loop.NOT_FINITE:
+            return "the state became NaN or infinite"
+        if code == loop.VELOCITY_BOUND:
+            bound = self.sim.settings.velocity_bound
+            return f"|q̇| = {value:.4g} rad/s exceeded the velocity bound {bound}"
+        if code == loop.JOINT_LIMIT:
+            return (f"joint {model.joint_names[where]} = {math.degrees(value):.4g} deg "
+                    f"left its limits [{math.degrees(model.lower_limits[where]):.4g}, "
+                    f"{math.degrees(model.upper_limits[where]):.4g}] deg")
+        if code == loop.SINGULAR_MASS:
+            return "a mass matrix is not positive definite"
+        return "the Rosenbrock matrix W is singular"
+
+
+def _announce_compilation() -> None:
+    """Say when the kernel is about to be compiled (no cached copy of it on disk)."""
+    if loop.run_block.signatures:
+        return
+    try:
+        cached = os.path.exists(loop.run_block._cache._cache_file._index_path)
+    except AttributeError:  # another Numba's internals: say nothing rather than guess
+        cached = True
+    if not cached:
+        log.warning("compiling the simulation kernel: once per installation, about a minute; "
+                    "later runs load it from %s", _jit.CACHE_FOLDER)

@@ -1,0 +1,284 @@
+"""The control laws of docs/controllers.md, compiled (eqs. C1-C4, I3).
+
+Each is the same law as its class in :mod:`flapwing_pin.controllers` (the readable reference
+the tests compare against), written on the terms of a :class:`~.records.Model`:
+
+- C1 computed torque ``τ = M ν + h − Q_a``, ``ν = q̈_d − G0 q̃ − G1 q̃̇``;
+- C2 approximate inversion ``τ = M_p (ν + u) + h_p`` with hard or soft switching ``u``;
+- C3 adaptive inversion ``τ = M ν + h − Y Ω̂``, ``dΩ̂/dt = γ⁻¹ Yᵀ M⁻¹ q̃̇``;
+- I3 its floating-base form on the Schur complement ``M̄ = M_jj − M_jb M_bb⁻¹ M_bj``;
+- C4 adaptive dissipative ``τ = M q̈_r + C q̇_r + g − G_D σ − Y Ω̂``, ``dΩ̂/dt = Γ Yᵀ σ``.
+
+Each law also gives the cheap Jacobian of its stiff part, ``∂q̈/∂q̇`` of the closed loop in the
+limit of an exact model, which the Rosenbrock W-methods use (docs/simulation.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import kernel
+from .aero import forces_into, regressor_times, regressor_transpose_times
+from .linalg import cholesky_into, cholesky_solve_into, dot, quadratic
+from .rigid_body import rnea_into
+
+COMPUTED_TORQUE, APPROXIMATE_INVERSION, ADAPTIVE_INVERSION, ADAPTIVE_DISSIPATIVE = 0, 1, 2, 3
+HARD, SOFT, NONE = 0, 1, 2
+
+
+@kernel
+def _adapt_into(li, adapt, estimated, gradient, rate):
+    """``rate = mask · Γ gradient``."""
+    p = rate.size
+    for i in range(p):
+        if li.diagonal:
+            value = adapt[i, i] * gradient[i]
+        else:
+            value = 0.0
+            for j in range(p):
+                value += adapt[i, j] * gradient[j]
+        rate[i] = value * estimated[i]
+
+
+@kernel
+def _parameter_term(li, weight, omega_hat, omega_true):
+    """``½ Ω̃ᵀ W Ω̃`` with ``W = Γ⁻¹`` (dissipative) or ``γ I`` (inversion)."""
+    p = omega_hat.size
+    acc = 0.0
+    for i in range(p):
+        di = omega_true[i] - omega_hat[i]
+        if li.law != ADAPTIVE_DISSIPATIVE:
+            acc += li.gamma * di * di
+        elif li.diagonal:
+            acc += weight[i, i] * di * di
+        else:
+            row = 0.0
+            for j in range(p):
+                row += weight[i, j] * (omega_true[j] - omega_hat[j])
+            acc += di * row
+    return 0.5 * acc
+
+
+@kernel
+def _switching_into(li, lyap, x, w, u):
+    """The robust term ``u(X)`` of approximate inversion (eq. C2); ``w = DᵀPX``."""
+    n = u.size
+    norm2 = 0.0
+    for i in range(n):
+        acc = 0.0
+        for j in range(2 * n):
+            acc += lyap[n + i, j] * x[j]
+        w[i] = acc
+        norm2 += acc * acc
+    norm = np.sqrt(norm2)
+    for i in range(n):
+        if li.mode == NONE or norm == 0.0:
+            u[i] = 0.0
+        elif li.mode == SOFT and norm < li.epsilon:
+            u[i] = -(li.k / li.epsilon) * w[i]
+        else:
+            u[i] = -li.k * w[i] / norm
+
+
+@kernel
+def control_into(law, ctrl, pred, truth, q, v, ref, omega_hat, omega_true, with_true, tau,
+                 rate):
+    """Torques ``tau`` and the estimate rate ``rate`` of the law; returns its Lyapunov value.
+
+    ``ctrl`` holds the controller model's terms at ``(q, q̇)``; ``pred`` the predicted model's
+    (approximate inversion); ``ref`` rows are ``q_d``, ``q̇_d``, ``q̈_d``. ``with_true``: complete
+    ``V`` with ``Ω̃ = omega_true − Ω̂``.
+    """
+    li = law.info[0]
+    buf = law.buf
+    n, nv, p = li.n, li.nv, li.p
+    g0 = buf[li.o_G0 : li.o_G0 + n * n].reshape((n, n))
+    g1 = buf[li.o_G1 : li.o_G1 + n * n].reshape((n, n))
+    errs = buf[li.o_errors : li.o_errors + 5 * n].reshape((5, n))
+    e, ed, nu, sig, w = errs[0], errs[1], errs[2], errs[3], errs[4]
+    x = buf[li.o_x : li.o_x + 2 * n]
+    vec = buf[li.o_vec : li.o_vec + 4 * nv].reshape((4, nv))
+    gradient = buf[li.o_params : li.o_params + p]
+    off_q, off_v = q.size - n, v.size - n
+    for i in range(n):
+        e[i] = q[off_q + i] - ref[0, i]
+        ed[i] = v[off_v + i] - ref[1, i]
+        x[i], x[n + i] = e[i], ed[i]
+    for i in range(n):
+        acc = ref[2, i]
+        for j in range(n):
+            acc -= g0[i, j] * e[j] + g1[i, j] * ed[j]
+        nu[i] = acc
+    for i in range(rate.size):
+        rate[i] = 0.0
+    cm = ctrl.info[0]
+    mass = ctrl.buf[cm.o_mass : cm.o_mass + nv * nv].reshape((nv, nv))
+    bias = ctrl.buf[cm.o_bias : cm.o_bias + nv]
+    if li.law == COMPUTED_TORQUE:
+        for i in range(n):
+            acc = bias[i]
+            for j in range(n):
+                acc += mass[i, j] * nu[j]
+            tau[i] = acc
+        if li.aero_known:
+            q_a = buf[li.o_qa : li.o_qa + nv]
+            forces_into(ctrl, truth, buf[li.o_hats : li.o_hats + li.n_hats], q_a)
+            for i in range(n):
+                tau[i] -= q_a[i]
+        return 0.5 * (dot(ed, ed) + quadratic(g0, e))
+    if li.law == APPROXIMATE_INVERSION:
+        pm = pred.info[0]
+        pmass = pred.buf[pm.o_mass : pm.o_mass + nv * nv].reshape((nv, nv))
+        pbias = pred.buf[pm.o_bias : pm.o_bias + nv]
+        lyap = buf[li.o_lyapunov : li.o_lyapunov + 4 * n * n].reshape((2 * n, 2 * n))
+        _switching_into(li, lyap, x, w, sig)
+        for i in range(n):
+            acc = pbias[i]
+            for j in range(n):
+                acc += pmass[i, j] * (nu[j] + sig[j])
+            tau[i] = acc
+        return quadratic(lyap, x)
+    y_omega, z = vec[0], vec[1]
+    estimated = buf[li.o_estimated : li.o_estimated + p]
+    regressor_times(ctrl, omega_hat, y_omega)
+    if li.law == ADAPTIVE_DISSIPATIVE:
+        lam = buf[li.o_Lambda : li.o_Lambda + n * n].reshape((n, n))
+        gd = buf[li.o_GD : li.o_GD + n * n].reshape((n, n))
+        v_r, a_r = vec[2], vec[3]
+        for i in range(n):
+            sig[i] = ed[i]
+            v_r[i] = ref[1, i]
+            a_r[i] = ref[2, i]
+            for j in range(n):
+                sig[i] += lam[i, j] * e[j]
+                v_r[i] -= lam[i, j] * e[j]
+                a_r[i] -= lam[i, j] * ed[j]
+        rnea_into(ctrl, v_r, a_r, True, z)
+        for i in range(n):
+            acc = z[i] - y_omega[i]
+            for j in range(n):
+                acc -= gd[i, j] * sig[j]
+            tau[i] = acc
+        regressor_transpose_times(ctrl, sig, gradient)
+        adapt = buf[li.o_adapt : li.o_adapt + p * p].reshape((p, p))
+        _adapt_into(li, adapt, estimated, gradient, rate)
+        lyapunov = 0.5 * quadratic(mass, sig)
+        if with_true:
+            weight = buf[li.o_weight : li.o_weight + p * p].reshape((p, p))
+            lyapunov += _parameter_term(li, weight, omega_hat, omega_true)
+        return lyapunov
+    # Adaptive inversion (eq. C3) on the joint equations M̄ q̈_j + h̄ = τ + Ȳ Ω (eq. I3 when
+    # the base floats; M̄ = M, h̄ = h, Ȳ = Y on a fixed base).
+    nb = li.base
+    mbar = buf[li.o_schur : li.o_schur + n * n].reshape((n, n))
+    factor = buf[li.o_schur_factor : li.o_schur_factor + n * n].reshape((n, n))
+    base = buf[li.o_base : li.o_base + 6 * (6 + n)].reshape((6, 6 + n))
+    mbb, coupled = base[:, :6], base[:, 6:]
+    hbar, col = vec[2], vec[3]
+    for i in range(n):
+        for j in range(n):
+            mbar[i, j] = mass[nb + i, nb + j]
+    for i in range(nv):
+        hbar[i] = bias[i]
+    if nb > 0:
+        cholesky_into(mass, nb, mbb)
+        for j in range(n):
+            for i in range(nb):
+                col[i] = mass[i, nb + j]
+            cholesky_solve_into(mbb, nb, col, col)
+            for i in range(nb):
+                coupled[i, j] = col[i]
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for r in range(nb):
+                    acc += mass[r, nb + i] * coupled[r, j]
+                mbar[i, j] -= acc
+        # h̄ = h_j − M_jb M_bb⁻¹ h_b and Ȳ Ω̂ the same way.
+        for vector in (hbar, y_omega):
+            for i in range(nb):
+                col[i] = vector[i]
+            cholesky_solve_into(mbb, nb, col, col)
+            for i in range(n):
+                acc = 0.0
+                for r in range(nb):
+                    acc += mass[r, nb + i] * col[r]
+                vector[nb + i] -= acc
+    for i in range(n):
+        acc = hbar[nb + i] - y_omega[nb + i]
+        for j in range(n):
+            acc += mbar[i, j] * nu[j]
+        tau[i] = acc
+    cholesky_into(mbar, n, factor)
+    cholesky_solve_into(factor, n, ed, sig)  # M̄⁻¹ q̃̇
+    # Ȳᵀ z = Yᵀ (−M_bb⁻¹ M_bj z, z)
+    for i in range(nv):
+        z[i] = 0.0
+    for i in range(n):
+        z[nb + i] = sig[i]
+    for r in range(nb):
+        acc = 0.0
+        for j in range(n):
+            acc += coupled[r, j] * sig[j]
+        z[r] = -acc
+    regressor_transpose_times(ctrl, z, gradient)
+    for i in range(rate.size):
+        rate[i] = estimated[i] * gradient[i] / li.gamma
+    lyapunov = 0.5 * (dot(ed, ed) + quadratic(g0, e))
+    if with_true:
+        weight = buf[li.o_weight : li.o_weight + p * p].reshape((p, p))
+        lyapunov += _parameter_term(li, weight, omega_hat, omega_true)
+    return lyapunov
+
+
+@kernel
+def velocity_jacobian_into(law, ctrl, out):
+    """The law's cheap ``∂q̈/∂q̇`` (nv × nv) at the state of the last :func:`control_into`.
+
+    Computed torque, adaptive inversion: ``−G1`` on the joints (the error dynamics
+    ``q̃̈ = −G1 q̃̇ − G0 q̃``); approximate inversion adds ``∂u/∂q̃̇``; adaptive dissipative:
+    ``−Λ − M⁻¹ G_D`` (``M σ̇ + (C + G_D) σ = Y Ω̃``, without the small ``C``).
+    """
+    li = law.info[0]
+    buf = law.buf
+    n, nv = li.n, li.nv
+    off = nv - n
+    for i in range(nv):
+        for j in range(nv):
+            out[i, j] = 0.0
+    if li.law == ADAPTIVE_DISSIPATIVE:
+        lam = buf[li.o_Lambda : li.o_Lambda + n * n].reshape((n, n))
+        gd = buf[li.o_GD : li.o_GD + n * n].reshape((n, n))
+        cm = ctrl.info[0]
+        factor = ctrl.buf[cm.o_factor : cm.o_factor + nv * nv].reshape((nv, nv))
+        col = buf[li.o_vec : li.o_vec + nv]
+        for j in range(n):
+            for i in range(n):
+                col[i] = gd[i, j]
+            cholesky_solve_into(factor, n, col, col)
+            for i in range(n):
+                out[off + i, off + j] = -lam[i, j] - col[i]
+        return
+    g1 = buf[li.o_G1 : li.o_G1 + n * n].reshape((n, n))
+    for i in range(n):
+        for j in range(n):
+            out[off + i, off + j] = -g1[i, j]
+    if li.law != APPROXIMATE_INVERSION or li.mode == NONE:
+        return
+    w = buf[li.o_errors + 4 * n : li.o_errors + 5 * n]
+    norm = np.sqrt(dot(w, w))
+    if norm == 0.0:
+        return
+    lyap = buf[li.o_lyapunov : li.o_lyapunov + 4 * n * n].reshape((2 * n, 2 * n))
+    for i in range(n):
+        for j in range(n):
+            p22 = lyap[n + i, n + j]
+            if li.mode == SOFT and norm < li.epsilon:
+                value = -(li.k / li.epsilon) * p22
+            else:
+                # −k (I − ŵŵᵀ) P22 / ‖w‖
+                proj = 0.0
+                for r in range(n):
+                    proj += w[r] * lyap[n + r, n + j]
+                value = -li.k * (p22 - w[i] * proj / (norm * norm)) / norm
+            out[off + i, off + j] += value

@@ -1,0 +1,346 @@
+"""The closed loop and its integration, compiled: one call runs a block of steps.
+
+:func:`evaluate` is the closed-loop vector field ``ẋ = f(t, x)``, ``x = (q, q̇, Ω̂)``, with the
+data flow of :meth:`flapwing_pin.sim.Simulation.f`: the reference at ``t``; the plant's terms
+(``M``, ``h``, section state) computed once; the controller's terms (the plant's when it
+measures the true state of the same model); the law; saturation; the true aerodynamic force;
+``q̈ = M⁻¹ (B τ + Q_a − h)``. :func:`run_block` integrates from one step to another with an
+explicit Runge–Kutta tableau or a Rosenbrock W-method in transformed form, logs every
+``log_every`` steps and stops at the first sign of divergence.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import entry, inline, kernel
+from .aero import forces_into, hat_values_into
+from .laws import control_into, velocity_jacobian_into
+from .linalg import cholesky_solve_into, lu_into, lu_solve_into
+from .records import DETAIL, NEXT_STEP, PIVOTS, ROWS, W_READY
+from .terms import model_terms_into
+
+EXPLICIT, ROSENBROCK = 0, 1
+# Status codes of run_block (backend.CompiledLoop turns them into messages).
+RUNNING, FINISHED, NOT_FINITE, VELOCITY_BOUND, JOINT_LIMIT, SINGULAR_MASS, SINGULAR_W = range(7)
+
+
+@kernel
+def reference_into(loop, t, ref):
+    """The sinusoidal reference ``q_d = o + A sin(ω t + φ)`` and its derivatives, rows of ref."""
+    li = loop.info[0]
+    n = li.n
+    traj = loop.buf[li.o_traj : li.o_traj + 3 * n].reshape((3, n))
+    w = li.traj_omega
+    for i in range(n):
+        arg = w * t + traj[2, i]
+        s, c = np.sin(arg), np.cos(arg)
+        amp = traj[1, i]
+        ref[0, i] = traj[0, i] + amp * s
+        ref[1, i] = amp * w * c
+        ref[2, i] = -amp * w * w * s
+
+
+@kernel
+def configuration_rate_into(floating, q, v, out):
+    """``dq/dt`` in configuration coordinates (``ṗ = R v_b``, ``quaṫ = ½ quat ⊗ ω_b``)."""
+    if not floating:
+        for i in range(v.size):
+            out[i] = v[i]
+        return
+    x, y, z, w = q[3], q[4], q[5], q[6]
+    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    xn, yn, zn, wn = x / norm, y / norm, z / norm, w / norm
+    r00, r01, r02 = 1 - 2 * (yn * yn + zn * zn), 2 * (xn * yn - zn * wn), 2 * (xn * zn + yn * wn)
+    r10, r11, r12 = 2 * (xn * yn + zn * wn), 1 - 2 * (xn * xn + zn * zn), 2 * (yn * zn - xn * wn)
+    r20, r21, r22 = 2 * (xn * zn - yn * wn), 2 * (yn * zn + xn * wn), 1 - 2 * (xn * xn + yn * yn)
+    out[0] = r00 * v[0] + r01 * v[1] + r02 * v[2]
+    out[1] = r10 * v[0] + r11 * v[1] + r12 * v[2]
+    out[2] = r20 * v[0] + r21 * v[1] + r22 * v[2]
+    wx, wy, wz = v[3], v[4], v[5]
+    out[3] = 0.5 * (w * wx + y * wz - z * wy)
+    out[4] = 0.5 * (w * wy + z * wx - x * wz)
+    out[5] = 0.5 * (w * wz + x * wy - y * wx)
+    out[6] = -0.5 * (x * wx + y * wy + z * wz)
+    for i in range(6, v.size):
+        out[1 + i] = v[i]
+
+
+@inline
+def control(sys, loop, t, x, k, with_true):
+    """The law at ``(t, x)`` (measured state of step ``k``): τ and dΩ̂/dt into ``law_out``.
+
+    Returns its Lyapunov value, or NaN when a mass matrix is not positive definite.
+    """
+    li = loop.info[0]
+    nq, nv, n, p = li.nq, li.nv, li.n, li.p
+    buf = loop.buf
+    q, v, omega_hat = x[:nq], x[nq : nq + nv], x[nq + nv :]
+    qm = buf[li.o_q_meas : li.o_q_meas + nq]
+    vm = buf[li.o_v_meas : li.o_v_meas + nv]
+    for i in range(nq):
+        qm[i] = q[i]
+    for i in range(nv):
+        vm[i] = v[i]
+    if li.has_noise:
+        for i in range(n):
+            qm[nq - n + i] += loop.noise[0, k, i]
+            vm[nv - n + i] += loop.noise[1, k, i]
+    ctrl = sys.plant
+    if not li.shared:
+        ctrl = sys.ctrl
+        if not model_terms_into(ctrl, sys.air, t, qm, vm):
+            return np.nan
+    if li.has_pred and not model_terms_into(sys.pred, sys.air, t, qm, vm):
+        return np.nan
+    law_out = buf[li.o_law_out : li.o_law_out + n + p]
+    ref = buf[li.o_ref : li.o_ref + 3 * n].reshape((3, n))
+    omega_true = buf[li.o_omega_true : li.o_omega_true + p]
+    return control_into(sys.law, ctrl, sys.pred, sys.truth, qm, vm, ref, omega_hat, omega_true,
+                        with_true and li.has_true, law_out[:n], law_out[n:])
+
+
+@inline
+def evaluate(sys, loop, t, x, k, stage, record, dx):
+    """``dx = f(t, x)`` of the closed loop at stage ``stage`` of step ``k``; logs it if ``record``.
+
+    The law runs at every stage, or with a zero-order hold at the first stage of every
+    ``hold_steps``-th step (its output held in between). Returns RUNNING, or SINGULAR_MASS
+    when a mass matrix is not positive definite.
+    """
+    li = loop.info[0]
+    nq, nv, n, p = li.nq, li.nv, li.n, li.p
+    buf = loop.buf
+    ref = buf[li.o_ref : li.o_ref + 3 * n].reshape((3, n))
+    reference_into(loop, t, ref)
+    plant = sys.plant
+    if not model_terms_into(plant, sys.air, t, x[:nq], x[nq : nq + nv]):
+        return SINGULAR_MASS
+    hold = li.hold_steps
+    if hold == 0 or (stage == 0 and k % hold == 0):
+        lyapunov = control(sys, loop, t, x, k, record or hold > 0)
+        if np.isnan(lyapunov):
+            return SINGULAR_MASS
+        buf[li.o_detail + 2] = lyapunov
+    law_out = buf[li.o_law_out : li.o_law_out + n + p]
+    tau = buf[li.o_tau : li.o_tau + n]
+    limit = buf[li.o_limit : li.o_limit + n]
+    for i in range(n):
+        value = law_out[i]
+        if li.has_limit:
+            value = min(max(value, -limit[i]), limit[i])
+        tau[i] = value
+    pm = plant.info[0]
+    rhs = buf[li.o_rhs : li.o_rhs + nv]
+    q_a = buf[li.o_q_a : li.o_q_a + nv]
+    bias = plant.buf[pm.o_bias : pm.o_bias + nv]
+    if pm.has_aero:
+        forces_into(plant, sys.truth, buf[li.o_hats : li.o_hats + li.n_hats], q_a)
+    for i in range(nv):
+        rhs[i] = (q_a[i] if pm.has_aero else 0.0) - bias[i]
+    for i in range(n):
+        rhs[nv - n + i] += tau[i]
+    configuration_rate_into(li.floating, x[:nq], x[nq : nq + nv], dx[:nq])
+    factor = plant.buf[pm.o_factor : pm.o_factor + nv * nv].reshape((nv, nv))
+    cholesky_solve_into(factor, nv, rhs, dx[nq : nq + nv])
+    for i in range(p):
+        dx[nq + nv + i] = law_out[n + i]
+    if record:
+        record_into(plant, loop, t, x)
+    return RUNNING
+
+
+@kernel
+def record_into(plant, loop, t, x):
+    """Write the evaluation just made into the next row of the log."""
+    li = loop.info[0]
+    nq, nv, n, p = li.nq, li.nv, li.n, li.p
+    buf = loop.buf
+    row = loop.log[loop.ints[ROWS]]
+    ref = buf[li.o_ref : li.o_ref + 3 * n].reshape((3, n))
+    law_out = buf[li.o_law_out : li.o_law_out + n + p]
+    tau = buf[li.o_tau : li.o_tau + n]
+    row[li.c_t] = t
+    for i in range(nq):
+        row[li.c_q + i] = x[i]
+    for i in range(nv):
+        row[li.c_v + i] = x[nq + i]
+    for i in range(n):
+        row[li.c_q_d + i] = ref[0, i]
+        row[li.c_v_d + i] = ref[1, i]
+        row[li.c_tau + i] = tau[i]
+        row[li.c_tau_cmd + i] = law_out[i]
+    row[li.c_lyapunov] = buf[li.o_detail + 2]
+    for i in range(p):
+        row[li.c_omega_hat + i] = x[nq + nv + i]
+    loop.ints[ROWS] += 1
+    if not plant.info[0].has_aero:
+        return
+    total_lift = 0.0
+    total_drag = 0.0
+    k = li.n_hat_nodes
+    nodes = buf[li.o_hat_nodes : li.o_hat_nodes + k]
+    hats = buf[li.o_hats : li.o_hats + li.n_hats]
+    for i in range(plant.sections.size):
+        sec = plant.sections[i]
+        row[li.c_alpha + i] = sec.alpha
+        row[li.c_beta + i] = sec.beta
+        row[li.c_lift + i] = sec.lift
+        row[li.c_drag + i] = sec.drag
+        row[li.c_speed + i] = sec.speed
+        total_lift += sec.lift
+        total_drag += sec.drag
+        if li.log_hats:
+            hat_values_into(nodes, li.hat_policy, sec.alpha, hats)
+            cd_hat = 0.0
+            cl_hat = 0.0
+            for m in range(k):
+                cd_hat += hats[m] * x[nq + nv + 2 * i * k + m]
+                cl_hat += hats[m] * x[nq + nv + (2 * i + 1) * k + m]
+            row[li.c_lift_hat + i] = sec.pressure_area * cl_hat
+            row[li.c_drag_hat + i] = sec.pressure_area * cd_hat
+    row[li.c_total_lift] = total_lift
+    row[li.c_total_drag] = total_drag
+
+
+@kernel
+def w_solve(loop, u):
+    """``u ← (I/(hγ) − J)⁻¹ u`` for ``J = [[0, ∂q̇/∂v, 0], [0, J_vv, 0], [0, 0, 0]]``."""
+    li = loop.info[0]
+    nq, nv = li.nq, li.nv
+    buf = loop.buf
+    scale = li.dt * li.ros_gamma
+    lu = buf[li.o_w_lu : li.o_w_lu + nv * nv].reshape((nv, nv))
+    u_v = u[nq : nq + nv]
+    lu_solve_into(lu, loop.ints[PIVOTS : PIVOTS + nv], nv, u_v, u_v)
+    q_rate = buf[li.o_q_rate : li.o_q_rate + nq]
+    configuration_rate_into(li.floating, buf[li.o_x : li.o_x + nq], u_v, q_rate)
+    for i in range(nq):
+        u[i] = scale * (u[i] + q_rate[i])
+    for i in range(nq + nv, u.size):
+        u[i] = scale * u[i]
+
+
+@kernel
+def divergence(loop, x):
+    """RUNNING, or why ``x`` is not a valid state (details in the loop's detail entries)."""
+    li = loop.info[0]
+    nq, nv, n = li.nq, li.nv, li.n
+    detail = loop.buf[li.o_detail : li.o_detail + 2]
+    for i in range(x.size):
+        if not np.isfinite(x[i]):
+            return NOT_FINITE
+    worst, where = 0.0, 0
+    for i in range(nv):
+        if abs(x[nq + i]) > worst:
+            worst, where = abs(x[nq + i]), i
+    if worst > li.velocity_bound:
+        loop.ints[DETAIL] = where
+        detail[0] = worst
+        return VELOCITY_BOUND
+    if li.check_limits:
+        lower = loop.buf[li.o_lower : li.o_lower + n]
+        upper = loop.buf[li.o_upper : li.o_upper + n]
+        for i in range(n):
+            value = x[nq - n + i]
+            if value < lower[i] - 1e-9 or value > upper[i] + 1e-9:
+                loop.ints[DETAIL] = i
+                detail[0] = value
+                return JOINT_LIMIT
+    return RUNNING
+
+
+@entry
+def run_block(sys, loop, stop):
+    """Integrate from step ``loop.ints[NEXT_STEP]`` up to (not including) step ``stop``.
+
+    Mirrors :meth:`flapwing_pin.sim.Simulation.run`: at step k the first stage is evaluated
+    (and logged every ``log_every`` steps), the step is taken (an explicit Runge–Kutta step, or
+    a Rosenbrock W-method in transformed form, Hairer & Wanner IV.7.25:
+    ``(I/(hγ) − J) u_i = f(t + c_i h, x + Σ_j a_ij u_j) + Σ_j (C_ij/h) u_j``,
+    ``x⁺ = x + Σ_i m_i u_i``), the quaternion normalised and the new state checked. Returns
+    RUNNING (``stop`` reached), FINISHED or a divergence status; the loop's detail entry 1
+    holds the time of a divergence.
+    """
+    li = loop.info[0]
+    nv, nx, s = li.nv, li.nx, li.stages
+    buf = loop.buf
+    h = li.dt
+    x = buf[li.o_x : li.o_x + nx]
+    x_new = buf[li.o_x_new : li.o_x_new + nx]
+    xs = buf[li.o_x_stage : li.o_x_stage + nx]
+    stages = buf[li.o_stages : li.o_stages + s * nx].reshape((s, nx))
+    rk_a = buf[li.o_rk_a : li.o_rk_a + s * s].reshape((s, s))
+    rk_b = buf[li.o_rk_b : li.o_rk_b + s]
+    rk_c = buf[li.o_rk_c : li.o_rk_c + s]
+    ros_c = buf[li.o_ros_c : li.o_ros_c + s * s].reshape((s, s))
+    detail = buf[li.o_detail : li.o_detail + 3]
+    rosenbrock = li.integrator == ROSENBROCK
+    for k in range(loop.ints[NEXT_STEP], min(stop, li.steps + 1)):
+        t = k * h
+        for i in range(s):
+            if i > 0:
+                for r in range(nx):
+                    xs[r] = x[r]
+                for j in range(i):
+                    a = rk_a[i, j]
+                    if a != 0.0:
+                        scale = a if rosenbrock else h * a
+                        for r in range(nx):
+                            xs[r] += scale * stages[j, r]
+            status = evaluate(sys, loop, t + rk_c[i] * h, x if i == 0 else xs, k, i,
+                              i == 0 and k % li.log_every == 0, stages[i])
+            if status != RUNNING:
+                detail[1] = t
+                return status
+            if i == 0 and k == li.steps:
+                loop.ints[NEXT_STEP] = k + 1
+                return FINISHED
+            if not rosenbrock:
+                continue
+            if i == 0 and (k % li.refresh == 0 or loop.ints[W_READY] == 0):
+                jac = buf[li.o_jac : li.o_jac + nv * nv].reshape((nv, nv))
+                velocity_jacobian_into(sys.law, sys.plant if li.shared else sys.ctrl, jac)
+                inv = 1.0 / (h * li.ros_gamma)
+                for r in range(nv):
+                    for j in range(nv):
+                        jac[r, j] = -jac[r, j]
+                    jac[r, r] += inv
+                lu = buf[li.o_w_lu : li.o_w_lu + nv * nv].reshape((nv, nv))
+                if not lu_into(jac, nv, lu, loop.ints[PIVOTS : PIVOTS + nv]):
+                    detail[1] = t
+                    return SINGULAR_W
+                loop.ints[W_READY] = 1
+            for j in range(i):
+                c = ros_c[i, j] / h
+                if c != 0.0:
+                    for r in range(nx):
+                        stages[i, r] += c * stages[j, r]
+            w_solve(loop, stages[i])
+        for r in range(nx):
+            x_new[r] = x[r]
+        for i in range(s):
+            b = rk_b[i]
+            if b != 0.0:
+                scale = b if rosenbrock else h * b
+                for r in range(nx):
+                    x_new[r] += scale * stages[i, r]
+        if li.floating:
+            norm = np.sqrt(x_new[3] ** 2 + x_new[4] ** 2 + x_new[5] ** 2 + x_new[6] ** 2)
+            for i in range(3, 7):
+                x_new[i] /= norm
+        status = divergence(loop, x_new)
+        if status != RUNNING:
+            detail[1] = t + h
+            loop.ints[NEXT_STEP] = k + 1
+            return status
+        for r in range(nx):
+            x[r] = x_new[r]
+        loop.ints[NEXT_STEP] = k + 1
+    return FINISHED if loop.ints[NEXT_STEP] > li.steps else RUNNING
+
+
+@entry
+def evaluate_once(sys, loop, t, x, k, dx):
+    """One evaluation ``dx = f(t, x)`` from Python (tests compare it with the NumPy path)."""
+    return evaluate(sys, loop, t, x, k, 0, False, dx)

@@ -1,0 +1,333 @@
+"""The compiled kernel against its oracles: Pinocchio for the rigid-body terms, the NumPy path
+(the package's readable reference) for the aerodynamics, the laws and whole runs.
+
+Tolerances: kernel pieces at one state agree to 1e-12 relative to the quantity's size (both
+sides round differently, nothing else differs); whole runs on the same integrator and step to
+1e-9 rad over 0.5 s (rounding differences, fed through a stable closed loop, stay near 1e-15).
+"""
+
+import logging
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import flapwing_pin as fp
+from flapwing_pin.aero import (
+    BasisCoefficients,
+    CombinedCoefficients,
+    HatBasis,
+    QuasiSteadyAero,
+    Wind,
+    stall_coefficients,
+)
+from flapwing_pin.aero.coefficients import THESIS_OMEGA_DRAG, THESIS_OMEGA_LIFT
+from flapwing_pin.controllers import (
+    AdaptiveDissipative,
+    AdaptiveInversion,
+    ApproximateInversion,
+    ComputedTorque,
+    FloatingBaseInversion,
+    Reference,
+)
+from flapwing_pin.sim import Plant, Simulation, SimulationSettings, thesis_flapping
+from flapwing_pin.sim.compiled import probe
+from flapwing_pin.sim.compiled.tables import (
+    air_record,
+    law_record,
+    model_record,
+    model_view,
+    truth_record,
+)
+from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.sim.integrators import get_integrator
+
+STATES = 100
+MODELS = {"daedalus": {}, "larus": {}, "icarus": {}, "icarus_mounted": {"fixed_base": True}}
+WIND = (1.0, -5.0, 2.0)
+
+
+def _model(key):
+    return fp.load_prototype(key.split("_")[0], **MODELS[key])
+
+
+def _close(actual, expected, rtol=1e-12):
+    """``actual`` equals ``expected`` to ``rtol`` of the largest entry of ``expected``."""
+    scale = max(np.abs(expected).max(), 1e-300)
+    np.testing.assert_allclose(actual, expected, rtol=0, atol=rtol * scale)
+
+
+def _states(model, rng, count=STATES, speed=4.0):
+    for _ in range(count):
+        q = model.random_configuration(rng)
+        yield q, rng.uniform(-speed, speed, model.nv)
+
+
+@pytest.mark.parametrize("key", MODELS)
+def test_rigid_body_terms_and_kinematics_match_pinocchio(key, rng):
+    model = _model(key)
+    aero = QuasiSteadyAero(model, wind=WIND)
+    rec, air = model_record(model, aero), air_record(aero.wind)
+    data = model.pin_model.createData()
+    out = np.zeros(model.nv)
+    for q, v in _states(model, rng):
+        assert probe.model_terms(rec, air, 0.3, q, v)
+        _close(model_view(rec, "mass"), model.mass_matrix(q))
+        _close(model_view(rec, "bias"), model.nonlinear_effects(q, v))
+        v_ref, a_ref = rng.normal(size=model.nv), rng.normal(size=model.nv)
+        probe.rnea(rec, v_ref, a_ref, True, out)
+        expected = (model.mass_matrix(q) @ a_ref + model.coriolis_matrix(q, v) @ v_ref
+                    + model.gravity(q))
+        _close(out, expected)
+        pin.forwardKinematics(model.pin_model, data, model.full_configuration(q))
+        for b, body in enumerate(rec.bodies):
+            placement = data.oMi[b + 1]
+            _close(body["rot"], placement.rotation)
+            _close(body["pos"], placement.translation)
+        state = aero.kinematics(q, v, 0.3)
+        _close(rec.sections["position"], state.positions)
+        _close(model_view(rec, "jac"), state.jac_world)
+
+
+@pytest.mark.parametrize("policy", ["clamp", "zero", "extend"])
+@pytest.mark.parametrize("key", MODELS)
+def test_aerodynamics_match_numpy(key, policy, rng):
+    """Airspeed, α, β, hat values, Ψ, Y Ω, Yᵀ z, forces and Q_a, with α well beyond the basis."""
+    model = _model(key)
+    basis = HatBasis.thesis(policy)
+    aero = QuasiSteadyAero(model, wind=WIND, basis=basis)
+    rec, air = model_record(model, aero), air_record(aero.wind)
+    layout = aero.layout
+    thesis = BasisCoefficients(layout, layout.from_blocks(THESIS_OMEGA_LIFT, THESIS_OMEGA_DRAG))
+    truths = [thesis, stall_coefficients(), CombinedCoefficients(stall_coefficients(), thesis)]
+    records = [truth_record(c, aero.n_sections) for c in truths]
+    hats, q_a = np.zeros(basis.size), np.zeros(model.nv)
+    y_omega, y_t = np.zeros(model.nv), np.zeros(layout.size)
+    for q, v in _states(model, rng):
+        probe.model_terms(rec, air, 0.7, q, v)
+        state = aero.kinematics(q, v, 0.7)
+        sec = rec.sections
+        _close(sec["v_ac"] - np.asarray(WIND), state.airspeed)
+        _close(sec["v_body"], state.v_body)
+        _close(sec["speed"], state.speed)
+        _close(sec["alpha"], state.alpha)
+        _close(sec["beta"], state.beta)
+        _close(sec["rot_b_s"], state.rot_b_s)
+        _close(sec["pressure_area"], state.pressure_area)
+        _close(model_view(rec, "hats"), basis(state.alpha))
+        _close(model_view(rec, "psi"), aero.psi(state))
+        omega, z = rng.normal(size=layout.size), rng.normal(size=model.nv)
+        regressor = aero.regressor(state)
+        probe.regressor(rec, omega, y_omega)
+        _close(y_omega, regressor @ omega)
+        probe.regressor_transpose(rec, z, y_t)
+        _close(y_t, regressor.T @ z)
+        for coefficients, truth in zip(truths, records, strict=True):
+            probe.forces(rec, truth, hats, q_a)
+            forces = aero.forces(state, coefficients)
+            _close(rec.sections["lift"], forces.lift)
+            _close(rec.sections["drag"], forces.drag)
+            _close(q_a, aero.generalized_force(state, forces))
+
+
+def _law_cases():
+    daedalus = fp.load_prototype("daedalus")
+    aero = QuasiSteadyAero(daedalus, wind=WIND)
+    truth = BasisCoefficients.thesis(aero.layout.section_names)
+    p = aero.layout.size
+    rng = np.random.default_rng(7)
+    full = rng.normal(size=(p, p)) * 0.1
+    g_omega = full @ full.T + 5.0 * np.eye(p)
+    predicted = fp.load_prototype(daedalus.spec.scaled(mass=1.2))
+    icarus = fp.load_prototype("icarus")
+    icarus_aero = QuasiSteadyAero(icarus, wind=(-5.0, 0.0, 0.0))
+    return {
+        "computed_torque_aero": (daedalus, aero, ComputedTorque(daedalus, 50.0, 50.0, aero, truth)),
+        "computed_torque": (daedalus, aero, ComputedTorque(daedalus, 50.0, [40.0, 50, 60, 70])),
+        "approximate_hard": (daedalus, aero, ApproximateInversion(predicted, 50.0, 50.0, k=300.0,
+                                                                  mode="hard")),
+        "approximate_soft": (daedalus, aero, ApproximateInversion(predicted, 50.0, 50.0, k=300.0,
+                                                                  mode="soft", epsilon=5.0)),
+        "approximate_none": (daedalus, aero, ApproximateInversion(predicted, 50.0, 50.0, k=0.0,
+                                                                  mode="none")),
+        "adaptive_inversion": (daedalus, aero,
+                               AdaptiveInversion(daedalus, aero, 50.0, 50.0, 100.0)),
+        "dissipative_inverse": (daedalus, aero,
+                                AdaptiveDissipative(daedalus, aero, 1.0, 1.0, 50.0)),
+        "dissipative_table": (daedalus, aero, AdaptiveDissipative(
+            daedalus, aero, 1.0, 1.0, g_omega, update="thesis_table")),
+        "floating_base": (icarus, icarus_aero, FloatingBaseInversion(icarus, icarus_aero, 50.0,
+                                                                     50.0, 100.0)),
+    }
+
+
+@pytest.mark.parametrize("case", list(_law_cases()))
+def test_control_laws_match_numpy(case, rng):
+    """τ, dΩ̂/dt, the Lyapunov value and the stiff Jacobian of each law at random states."""
+    model, aero, ctrl = _law_cases()[case]
+    truth = BasisCoefficients.thesis(aero.layout.section_names)
+    plant_rec = model_record(model, aero)
+    pred_rec = model_record(ctrl.model, None) if ctrl.model is not model else plant_rec
+    air = air_record(aero.wind)
+    law = law_record(ctrl, model.nv, 9)
+    truth_rec = truth_record(truth, aero.n_sections)
+    n, p = ctrl.n, max(ctrl.n_params, 1)
+    tau, rate, jac = np.zeros(n), np.zeros(p), np.zeros((model.nv, model.nv))
+    omega_true = truth.omega
+    for q, v in _states(model, rng, count=40):
+        ref = Reference(rng.normal(size=n) * 0.2, rng.normal(size=n), rng.normal(size=n) * 10)
+        omega_hat = omega_true * rng.uniform(0.5, 1.5, omega_true.size)
+        probe.model_terms(plant_rec, air, 0.2, q, v)
+        if pred_rec is not plant_rec:
+            probe.model_terms(pred_rec, air, 0.2, q, v)
+        lyap = probe.law(law, plant_rec, pred_rec, truth_rec, q, v,
+                         np.array([ref.q, ref.v, ref.a]), omega_hat[:p], omega_true[:p], True,
+                         tau, rate)
+        out = ctrl.control(0.2, q, v, ref, omega_hat if ctrl.adaptive else None,
+                           omega_true if ctrl.adaptive else None)
+        _close(tau, out.tau)
+        if ctrl.adaptive:
+            _close(rate, out.omega_rate)
+        assert lyap == pytest.approx(out.lyapunov, rel=1e-12, abs=1e-300)
+        probe.velocity_jacobian(law, plant_rec, jac)
+        expected = np.zeros_like(jac)
+        expected[-n:, -n:] = ctrl.velocity_jacobian(0.2, q, v, ref)
+        _close(jac, expected)
+
+
+def _both(name, overrides=(), duration=0.5):
+    runs = {}
+    for backend in ("compiled", "numpy"):
+        cfg = load_experiment(name, [f"simulation.duration={duration}",
+                                     f'simulation.backend="{backend}"', *overrides])
+        runs[backend] = build_simulation(cfg).run()
+    compiled, numpy_run = runs["compiled"], runs["numpy"]
+    assert compiled.info["backend"] == {"name": "compiled", "fallback": None}
+    assert numpy_run.info["backend"]["name"] == "numpy"
+    assert compiled.status == numpy_run.status == "ok"
+    assert compiled.t.size == numpy_run.t.size
+    assert set(compiled.series) == set(numpy_run.series)
+    return compiled, numpy_run
+
+
+@pytest.mark.parametrize("name", [f"e{k}" for k in range(1, 9)])
+def test_compiled_runs_match_numpy_on_every_experiment(name):
+    # e5's hard switching makes the run discontinuous in rounding: at its 0.25 ms step the
+    # NumPy path against itself, with q0 moved by 1e-15 rad, is 5e-12 rad apart at 8 ms and
+    # 9e-5 rad apart at 16 ms, once the switching starts; compared up to 6 ms.
+    duration = 0.006 if name == "e5" else 0.5
+    compiled, numpy_run = _both(name, duration=duration)
+    np.testing.assert_allclose(compiled["q"], numpy_run["q"], rtol=0, atol=1e-9)
+    for key in compiled.series:
+        if np.isfinite(numpy_run[key]).any():
+            _close(compiled[key], numpy_run[key], rtol=1e-7)
+
+
+OPTIONS = {
+    "sine_gust": ['aero.wind={kind="sine", mean=[0.0, -5.0, 0.0], amplitude=2.0, frequency=2.0}'],
+    "dryden": ['aero.wind={kind="dryden", mean=[0.0, -5.0, 0.0], sigma=[1.0, 1.0, 1.0], seed=4}'],
+    "noise": ["noise={q_std=1e-4, v_std=1e-3, seed=3}"],
+    "saturation": ["plant.torque_limit=0.8"],
+    # e1: the stiff laws of e3 are unstable under a 1 kHz zero-order hold.
+    "zero_order_hold": ["e1", "simulation.dt=2.5e-4", "simulation.control_dt=1e-3"],
+    "stall_truth": ['aero.lift="stall"', 'aero.drag="stall"'],
+    "stall_lift_thesis_drag": ['aero.lift="stall"'],
+    "plant_uncertainty": ["uncertainty.mass=0.2", "uncertainty.seed=2"],
+    "derivation_update": ['controller.update="inverse"'],
+    "zero_end_policy": ['aero.basis={start_deg=-22.5, stop_deg=22.5, step_deg=5.625, '
+                        'end_policy="zero"}'],
+    "rk4": ['simulation.integrator="rk4"', "simulation.dt=2e-5"],
+    "ros2": ['simulation.integrator="ros2"', "simulation.dt=2.5e-4"],
+    "heun": ['simulation.integrator="heun"', "simulation.dt=1e-5"],
+    "computed_torque": ['controller.law="computed_torque"'],
+    "computed_torque_aero_unknown": ['controller.law="computed_torque"',
+                                     "controller.aero_known=false"],
+}
+
+
+@pytest.mark.parametrize("option", list(OPTIONS))
+def test_compiled_runs_match_numpy_on_each_option(option):
+    duration = 0.05 if option in ("rk4", "heun") else 0.3
+    overrides = OPTIONS[option]
+    name = "e3"
+    if overrides[0] in ("e1",):
+        name, overrides = overrides[0], overrides[1:]
+    compiled, numpy_run = _both(name, overrides, duration=duration)
+    np.testing.assert_allclose(compiled["q"], numpy_run["q"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(compiled["tau"], numpy_run["tau"], rtol=0,
+                               atol=1e-7 * np.abs(numpy_run["tau"]).max())
+
+
+def test_a_python_wind_falls_back_to_numpy_and_says_so(caplog):
+    model = fp.load_prototype("daedalus")
+    aero = QuasiSteadyAero(model, wind=Wind(lambda t: (0.0, -5.0, math.sin(t))))
+    truth = BasisCoefficients.thesis(aero.layout.section_names)
+    sim = Simulation(Plant(model, aero, truth), ComputedTorque(model, 50.0, 50.0),
+                     thesis_flapping(4), SimulationSettings(duration=0.01))
+    with caplog.at_level(logging.WARNING):
+        result = sim.run()
+    notices = [r for r in caplog.records if "compiled kernel does not cover" in r.getMessage()]
+    assert len(notices) == 1 and "Python function" in notices[0].getMessage()
+    assert result.info["backend"]["name"] == "numpy"
+    assert "Python function" in result.info["backend"]["fallback"]
+    assert result.status == "ok"
+
+
+class _ManufacturedSystem:
+    """``q̈ = a*(t) + F(q̇) − F(v*(t))``, ``F(v) = −c v − v³``: exact solution ``q*(t)``.
+
+    Stiff (``c`` large) and nonlinear; its ``∂q̈/∂q̇ = −c − 3 q̇²`` is supplied exactly or
+    scaled by ``jacobian_scale`` (0.7: 30 % wrong).
+    """
+
+    q_slice, v_slice = slice(0, 1), slice(1, 2)
+
+    def __init__(self, stiffness, jacobian_scale=1.0):
+        self.c, self.scale = stiffness, jacobian_scale
+
+    @staticmethod
+    def exact(t):
+        return (np.sin(t) + 0.5 * np.cos(2 * t), np.cos(t) - np.sin(2 * t),
+                -np.sin(t) - 2 * np.cos(2 * t))
+
+    def _force(self, v):
+        return -self.c * v - v**3
+
+    def f(self, t, x):
+        _, v_star, a_star = self.exact(t)
+        return np.array([x[1], a_star + self._force(x[1]) - self._force(v_star)])
+
+    def velocity_jacobian(self, t, x, fx):
+        return np.array([[self.scale * (-self.c - 3 * x[1] ** 2)]])
+
+    def configuration_rate_of(self, q, v):
+        return v
+
+
+def _final_error(scheme, system, steps, duration=1.0):
+    dt = duration / steps
+    stepper = get_integrator(scheme).stepper(system, dt)
+    q0, v0, _ = system.exact(0.0)
+    x = np.array([q0, v0])
+    for k in range(steps):
+        x = stepper.step(k * dt, x, system.f(k * dt, x))
+    return abs(x[0] - system.exact(duration)[0])
+
+
+@pytest.mark.parametrize(("scheme", "order"), [("ros34pw2", 3), ("ros2", 2)])
+@pytest.mark.parametrize("jacobian_scale", [1.0, 0.7])
+@pytest.mark.parametrize(("stiffness", "steps"), [(5.0, (40, 80, 160)),
+                                                  (500.0, (2560, 5120, 10240))])
+def test_rosenbrock_order_with_exact_and_wrong_jacobian(scheme, order, jacobian_scale,
+                                                        stiffness, steps):
+    """A W-method keeps its order with a wrong Jacobian: the error falls as h^order.
+
+    On the stiff problem the order shows once h c < 1 (measured: at h c = 12 ROS34PW2 with the
+    wrong Jacobian converges at order 1.9 and ROS2 at 1.05, reaching 2.9 and 1.8 at
+    h c = 0.1), the order reduction of Rosenbrock methods on Prothero–Robinson-type problems.
+    """
+    system = _ManufacturedSystem(stiffness, jacobian_scale)
+    errors = [_final_error(scheme, system, n) for n in steps]
+    observed = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(observed > order - 0.25), (errors, observed)
