@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo test lint urdf docs-figures bench clean
+.PHONY: demo test lint urdf docs-figures schema-doc bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -28,6 +28,9 @@ urdf: $(STAMP)
 
 docs-figures: $(STAMP)
 	$(BIN)/python scripts/make_doc_figures.py
+
+schema-doc: $(STAMP)
+	$(BIN)/python scripts/make_schema_doc.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sim.py

@@ -3,29 +3,45 @@
 Rigid-body dynamics of the thesis prototypes (Daedalus, Larus, Icarus) from URDF, quasi-steady
 aerodynamics with hat-function coefficient models, and adaptive controllers, simulated in a
 fixed-step loop and shown in meshcat.
+
+The subpackages ``fp.aero``, ``fp.controllers`` and ``fp.sim`` are imported with the package;
+the most used entry points are here: :func:`load_prototype`, :func:`load_experiment`,
+:func:`run_experiment`, :class:`SimulationResult`.
 """
 
+from . import aero, controllers, sim
 from .errors import (
-    DivergenceError,
     FlapwingError,
     FlapwingTypeError,
     FlapwingValueError,
     ModelFileError,
 )
 from .model import RobotModel, load_prototype
+from .runner import ExperimentRun, run_experiment
+from .sim.config import ExperimentConfig
+from .sim.experiment import build_simulation, load_experiment
+from .sim.result import SimulationResult
 from .spec import PROTOTYPE_NAMES, PrototypeSpec, load_spec
 
 __version__ = "0.1.0"
 
 __all__ = [
     "PROTOTYPE_NAMES",
-    "DivergenceError",
+    "ExperimentConfig",
+    "ExperimentRun",
     "FlapwingError",
     "FlapwingTypeError",
     "FlapwingValueError",
     "ModelFileError",
     "PrototypeSpec",
     "RobotModel",
+    "SimulationResult",
+    "aero",
+    "build_simulation",
+    "controllers",
+    "load_experiment",
     "load_prototype",
     "load_spec",
+    "run_experiment",
+    "sim",
 ]

@@ -23,6 +23,9 @@ def read_toml(path, what: str) -> dict:
             return tomllib.load(fh)
     except (OSError, tomllib.TOMLDecodeError) as err:
         raise ModelFileError(f"cannot read {what} {path}: {err}") from err
+    except UnicodeDecodeError as err:
+        raise ModelFileError(f"cannot read {what} {path}: it is not UTF-8 text ({err.reason} "
+                             f"at byte {err.start})") from err
 
 
 def parse_value(text: str):

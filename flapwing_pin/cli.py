@@ -1,9 +1,11 @@
 """The ``flapwing`` command line.
 
-Verbs: ``list``, ``info``, ``run``, ``report``, ``sweep``, ``demo``, ``view``, ``play``,
-``export-html``.
-Every verb has ``--help``. Errors are printed as one line and give exit status 2; a run that
-diverges gives exit status 1.
+Verbs: ``list``, ``info``, ``show``, ``run``, ``report``, ``sweep``, ``demo``, ``view``,
+``play``, ``export-html``. Every verb has ``--help``.
+
+Exit status: 0 success; 1 a simulation diverged, failed or was interrupted by its own checks;
+2 bad input (one line on standard error, before any simulation work); 3 an internal error (the
+traceback is written to a log file whose path is printed); 130 Ctrl-C.
 """
 
 from __future__ import annotations
@@ -11,17 +13,28 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from .errors import FlapwingError
+from .errors import FlapwingError, FlapwingValueError
 from .sim.integrators import INTEGRATORS
 from .spec import PROTOTYPE_NAMES
 
 EXIT_DIVERGED = 1
 EXIT_ERROR = 2
+EXIT_INTERNAL = 3
+EXIT_INTERRUPTED = 130
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line and exit status 2 (bad input)."""
+
+    def error(self, message: str):
+        """Print ``error: <prog>: <message>`` and exit 2."""
+        self.exit(EXIT_ERROR, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
 
 
 def _positive_float(text: str) -> float:
@@ -85,9 +98,19 @@ def cmd_info(args) -> int:
         spec = model.spec
         q = model.home()
         if args.q is not None:
+            if len(args.q) != model.n_joints:
+                raise FlapwingValueError(
+                    f"--q needs {model.n_joints} joint angles for {model.name} "
+                    f"({', '.join(model.joint_names)}), got {len(args.q)}")
             q[-model.n_joints:] = np.radians(args.q)
-        print(f"== {model!r}: {spec.description}")
+        print(f"== {model!r}: {spec.description if spec is not None else model.source}")
         print(f"   joints (independent): {', '.join(model.joint_names)}")
+        if spec is None:
+            print("   (a URDF without a prototype data file: no sections, no data-file values)")
+            print(f"   M(q) at q = {np.degrees(q[-model.n_joints:]).round(2).tolist()} deg:")
+            print(model.mass_matrix(q))
+            print()
+            continue
         for link in spec.links:
             kind = (f"mimic {link.mimic.multiplier:+g}·{link.mimic.joint}" if link.mimic
                     else "actuated")
@@ -103,24 +126,58 @@ def cmd_info(args) -> int:
     return 0
 
 
+def _overrides(args) -> list:
+    overrides = list(args.set or [])
+    if getattr(args, "duration", None) is not None:
+        overrides.append(f"simulation.duration={args.duration}")
+    if getattr(args, "dt", None) is not None:
+        overrides.append(f"simulation.dt={args.dt}")
+    if getattr(args, "integrator", None) is not None:
+        overrides.append(f'simulation.integrator="{args.integrator}"')
+    return overrides
+
+
+def cmd_show(args) -> int:
+    """Print an experiment's resolved configuration as TOML."""
+    from .schema import to_toml
+    from .sim.experiment import load_experiment
+
+    cfg = load_experiment(args.experiment, _overrides(args))
+    print(f"# {cfg.name}: every key, its unit, and whether it is the default. Feed it back as "
+          "an experiment file to run the same case.")
+    print(to_toml(cfg), end="")
+    return 0
+
+
 def cmd_run(args) -> int:
     """Run one experiment and print its summary."""
     from .runner import run_experiment
+    from .schema import to_toml
+    from .sim.experiment import build_simulation, load_experiment
+    from .sim.result import check_writable_folder
 
-    overrides = list(args.set or [])
-    if args.duration is not None:
-        overrides.append(f"simulation.duration={args.duration}")
-    if args.dt is not None:
-        overrides.append(f"simulation.dt={args.dt}")
-    if args.integrator is not None:
-        overrides.append(f'simulation.integrator="{args.integrator}"')
-    run = run_experiment(args.experiment, overrides, out_dir=args.out,
-                         progress=not args.quiet)
+    cfg = load_experiment(args.experiment, _overrides(args))
+    out = Path(args.out) if args.out else Path("out") / cfg.name
+    check_writable_folder(out)
+    if args.dry_run:
+        build_simulation(cfg)  # the checks that need the prototype
+        print(to_toml(cfg), end="")
+        print(f"# dry run: {cfg.name} is valid; nothing was simulated or written")
+        return 0
+    run = run_experiment(cfg, out_dir=out, progress=not args.quiet)
     if args.html:
         from .viewer import export_html
 
         export_html(run.result, run.folder / "animation.html")
     print(_summary_table([(run.name, run.metrics)]))
+    override = run.result.config.get("area_override")
+    if override is not None:
+        print(f"note: the experiment overrides the prototype's section areas "
+              f"{override['prototype']} with {override['used']} m² (aero.override_areas)")
+    backend = run.result.info.get("backend", {})
+    if backend.get("fallback"):
+        print(f"note: ran on the NumPy path: the compiled kernel does not cover "
+              f"{backend['fallback']}")
     print(f"wrote {run.folder}/ (result.npz, result.json, metrics.json, "
           f"{len(run.figures)} figures)")
     if run.result.status != "ok":
@@ -160,7 +217,7 @@ def cmd_demo(args) -> int:
 
     out = Path(args.out)
     overrides = [] if args.duration is None else [f"simulation.duration={args.duration}"]
-    run = run_experiment("e3", overrides, out_dir=out / "e3")
+    run = run_experiment("e3", overrides, out_dir=out / "e3")  # checks out/e3 first
     print(_summary_table([(run.name, run.metrics)]))
     try:
         from .viewer import export_html
@@ -197,24 +254,44 @@ def cmd_export_html(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flapwing``."""
-    parser = argparse.ArgumentParser(
+    from .sim.experiment import experiment_names
+
+    experiments = ", ".join(experiment_names())
+    prototypes = ", ".join(PROTOTYPE_NAMES)
+    parser = _Parser(
         prog="flapwing",
-        description="Flapping-wing robots on Pinocchio: experiments, reports and viewer.")
+        description="Flapping-wing robots on Pinocchio: experiments, reports and viewer.",
+        epilog="Exit status: 0 ok; 1 a simulation diverged or failed; 2 bad input; 3 internal "
+               "error (traceback in a log file); 130 interrupted.")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                parser_class=_Parser)
 
     p = sub.add_parser("list", help="list experiments and prototypes")
     p.set_defaults(func=cmd_list)
 
     p = sub.add_parser("info", help="joints, masses and M(q) of prototypes")
     p.add_argument("prototypes", nargs="*",
-                   help=f"prototypes among {', '.join(PROTOTYPE_NAMES)} (default: all)")
+                   help=f"{prototypes}, or .toml / .urdf paths (default: the three)")
     p.add_argument("--q", type=float, nargs="+", help="joint angles [deg] (default: home)")
     p.add_argument("--fixed-base", action="store_true", help="load Icarus on a fixed mount")
     p.set_defaults(func=cmd_info)
 
-    p = sub.add_parser("run", help="run one experiment (e1 ... e6, or a .toml file)")
-    p.add_argument("experiment", help="experiment name or .toml path")
+    p = sub.add_parser("show", help="print an experiment's resolved configuration as TOML")
+    p.add_argument("experiment", help=f"one of {experiments}, or a .toml path")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a setting (repeatable), as for run")
+    p.set_defaults(func=cmd_show)
+
+    p = sub.add_parser("run", help="run one experiment",
+                       description="Run one experiment and save its result, metrics and "
+                                   "figures. The summary table: status (ok, diverged, failed, "
+                                   "interrupted); settling time [s] (5 %% band); final error, "
+                                   "the largest position error over the last second as a "
+                                   "percentage of the largest initial one; peak |τ| per joint "
+                                   "[N m]; steady lift, the range of the total lift over the "
+                                   "last 2 s [N]; wall time [s]; RTF, simulated over wall time.")
+    p.add_argument("experiment", help=f"one of {experiments}, or a .toml path")
     p.add_argument("--out", help="output folder (default: out/<experiment>)")
     p.add_argument("--duration", type=_positive_float, help="simulated time [s]")
     p.add_argument("--dt", type=_positive_float, help="integration step [s]")
@@ -222,6 +299,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a setting, e.g. controller.GOmega=100 (repeatable)")
     p.add_argument("--html", action="store_true", help="also export animation.html")
+    p.add_argument("--dry-run", action="store_true",
+                   help="validate and print the resolved configuration; run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
@@ -250,7 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("view", help="show a prototype in meshcat (127.0.0.1 only)")
-    p.add_argument("prototype", help=f"one of {', '.join(PROTOTYPE_NAMES)}")
+    p.add_argument("prototype", help=f"{prototypes}, or a .toml / .urdf path")
     p.add_argument("--q", type=float, nargs="+", help="joint angles [deg]")
     p.add_argument("--frames", action="store_true", help="show DH and aerodynamic-centre frames")
     p.add_argument("--no-wait", action="store_true", help="exit after drawing (for scripts)")
@@ -285,7 +364,25 @@ def main(argv=None) -> int:
         return EXIT_ERROR
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except Exception as err:  # noqa: BLE001 - anything else is ours to fix: keep its traceback
+        path = _crash_log()
+        print(f"internal error: {type(err).__name__}: {err} (a bug in flapwing_pin; the "
+              f"traceback is in {path})", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+def _crash_log() -> Path:
+    """Write the current exception's traceback to a new log file and return its path."""
+    import tempfile
+    import time
+    import traceback
+
+    fd, name = tempfile.mkstemp(prefix=f"flapwing-error-{time.strftime('%Y%m%d-%H%M%S')}-",
+                                suffix=".log")
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(f"flapwing {' '.join(sys.argv[1:])}\n\n{traceback.format_exc()}")
+    return Path(name)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,3 @@ class FlapwingTypeError(FlapwingError, TypeError):
 
 class ModelFileError(FlapwingError, ValueError):
     """A prototype data file or URDF cannot be read or does not describe a valid model."""
-
-
-class DivergenceError(FlapwingError, RuntimeError):
-    """A simulation left its valid region (NaN, joint limits, velocity bound)."""

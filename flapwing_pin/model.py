@@ -20,17 +20,21 @@ This is exact because ``G`` is constant: the reduced Lagrangian is the full one 
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import math
+import os
+import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import yourdfpy
 
 from ._validate import as_vector
-from .errors import FlapwingValueError, ModelFileError
-from .spec import PROTOTYPE_NAMES, PrototypeSpec, load_spec
+from .errors import FlapwingTypeError, FlapwingValueError, ModelFileError
+from .spec import PROTOTYPE_NAMES, PrototypeSpec, check_inertia, load_spec
 from .urdfgen import URDF_DIR, ac_frame_name, urdf_xml
 
 log = logging.getLogger(__name__)
@@ -49,15 +53,75 @@ class JointCoupling:
     offset: np.ndarray  # (n_full,) [rad]
 
 
-def _read_urdf(text: str, source: str) -> yourdfpy.URDF:
+def _read_urdf(text: str, source: str):
+    import yourdfpy  # slow to import (trimesh); only loading a model needs it
+
     try:
-        urdf = yourdfpy.URDF.load(_TextFile(text), build_scene_graph=False, load_meshes=False,
-                                  build_collision_scene_graph=False)
+        with _captured_stderr():
+            urdf = yourdfpy.URDF.load(_TextFile(text), build_scene_graph=False,
+                                      load_meshes=False, build_collision_scene_graph=False)
     except Exception as err:  # yourdfpy raises lxml, KeyError and AttributeError on bad files
         raise ModelFileError(f"{source} is not a valid URDF: {err}") from err
     if urdf.robot is None or not urdf.robot.links:
         raise ModelFileError(f"{source} is not a valid URDF: it has no <robot> with links")
+    _check_urdf_numbers(urdf, source)
     return urdf
+
+
+def _check_urdf_numbers(urdf, source: str) -> None:
+    """Every number urdfdom would read, checked first: urdfdom drops a bad inertial silently."""
+    for link in urdf.robot.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        where = f"{source}: link {link.name!r}"
+        mass = inertial.mass
+        if mass is None or not (math.isfinite(mass) and mass > 0.0):
+            raise ModelFileError(f"{where}: <mass value> must be a finite number > 0 kg, "
+                                 f"got {mass}")
+        if inertial.origin is not None and not np.all(np.isfinite(inertial.origin)):
+            raise ModelFileError(f"{where}: the inertial origin is not finite")
+        try:
+            check_inertia(np.asarray(inertial.inertia, dtype=float), where)
+        except FlapwingValueError as err:
+            raise ModelFileError(str(err)) from None
+    moving = [j for j in urdf.robot.joints if j.type != "fixed"]
+    if not moving:
+        raise ModelFileError(f"{source}: the URDF has no joint that moves")
+    for joint in urdf.robot.joints:
+        where = f"{source}: joint {joint.name!r}"
+        if joint.origin is not None and not np.all(np.isfinite(joint.origin)):
+            raise ModelFileError(f"{where}: its origin is not finite")
+        if joint.type == "fixed":
+            continue
+        axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), float)
+        if not (np.all(np.isfinite(axis)) and np.linalg.norm(axis) > 0.0):
+            raise ModelFileError(f"{where}: its axis {axis.tolist()} is not a direction")
+        limit = joint.limit
+        if limit is not None and joint.type in ("revolute", "prismatic"):
+            bounds = (limit.lower, limit.upper)
+            if any(b is None or not math.isfinite(b) for b in bounds) or bounds[0] >= bounds[1]:
+                raise ModelFileError(f"{where}: its limits {list(bounds)} are not an "
+                                     "increasing pair of finite numbers")
+
+
+@contextlib.contextmanager
+def _captured_stderr():
+    """Hold what C libraries (urdfdom) write to the process's standard error.
+
+    On success it is dropped: urdfdom logs every parse step it finds odd, and the package
+    reports problems itself. A failure inside re-raises with nothing lost (the caller puts the
+    exception's text in its message).
+    """
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield sink
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
 
 
 class _TextFile:
@@ -74,7 +138,7 @@ class _TextFile:
         return chunk
 
 
-def _coupling(urdf: yourdfpy.URDF, full_names, independent) -> JointCoupling:
+def _coupling(urdf, full_names, independent) -> JointCoupling:
     joints = {j.name: j for j in urdf.robot.joints}
     matrix = np.zeros((len(full_names), len(independent)))
     offset = np.zeros(len(full_names))
@@ -127,10 +191,11 @@ class RobotModel:
         self.urdf_text = urdf_text
         urdf = _read_urdf(urdf_text, source)
         try:
-            if floating:
-                self.pin_model = pin.buildModelFromXML(urdf_text, pin.JointModelFreeFlyer())
-            else:
-                self.pin_model = pin.buildModelFromXML(urdf_text)
+            with _captured_stderr():
+                if floating:
+                    self.pin_model = pin.buildModelFromXML(urdf_text, pin.JointModelFreeFlyer())
+                else:
+                    self.pin_model = pin.buildModelFromXML(urdf_text)
         except (RuntimeError, ValueError) as err:
             raise ModelFileError(f"Pinocchio cannot build a model from {source}: {err}") from err
         self.pin_model.gravity.linear = np.asarray(
@@ -181,6 +246,15 @@ class RobotModel:
             f.name[: -len("_ac")] for f in self.pin_model.frames if f.name.endswith("_ac")
         )
         self._ac_frame_ids = [self.frame_id(ac_frame_name(n)) for n in self.section_names]
+        self._check_inertia_at(self.home())
+
+    def _check_inertia_at(self, q: np.ndarray) -> None:
+        """A model whose M is singular (a joint that moves no inertia) is refused on load."""
+        eigenvalues = np.linalg.eigvalsh(self.mass_matrix(q))
+        if not eigenvalues.min() > 1e-12 * max(eigenvalues.max(), 1e-300):
+            raise ModelFileError(
+                f"{self.source}: the mass matrix at the home pose is singular (eigenvalues "
+                f"{eigenvalues.tolist()}): some joint moves no mass or inertia")
 
     # -- coordinates ---------------------------------------------------------------------
 
@@ -188,6 +262,16 @@ class RobotModel:
         base = "floating" if self.floating else "fixed"
         name = self.spec.name if self.spec is not None else self.source
         return f"RobotModel({name!r}, base={base}, nq={self.nq}, nv={self.nv})"
+
+    def describe(self) -> dict:
+        """Name, base and link parameters, JSON-serialisable (for result files)."""
+        out = {"name": self.name, "floating": self.floating, "source": self.source}
+        if self.spec is not None:
+            out["links"] = {link.name: {"mass": link.mass, "d": link.d, "a": link.a,
+                                        "com": list(link.com),
+                                        "inertia": [list(row) for row in link.inertia]}
+                            for link in self.spec.links}
+        return out
 
     @property
     def name(self) -> str:
@@ -312,14 +396,14 @@ class RobotModel:
         return self._GT @ full @ self._G if full.ndim == 2 else self._GT @ full
 
     def dynamics_terms(self, q: np.ndarray, v: np.ndarray):
-        """``(M(q), h(q, q̇))`` without input checks: the simulation's hot path."""
+        """``(M(q), h(q, q̇))``, no input checks (hot path)."""
         qf, vf = self.full_configuration(q), self.full_velocity(v)
         mass = self._project(np.array(pin.crba(self.pin_model, self.pin_data, qf)))
         bias = np.array(pin.nonLinearEffects(self.pin_model, self.pin_data, qf, vf))
         return mass, self._project(bias)
 
     def coriolis_gravity(self, q: np.ndarray, v: np.ndarray):
-        """``(C(q, q̇), g(q))`` without input checks, for control laws in the simulation loop."""
+        """``(C(q, q̇), g(q))``, no input checks (hot path)."""
         qf, vf = self.full_configuration(q), self.full_velocity(v)
         cor = np.array(pin.computeCoriolisMatrix(self.pin_model, self.pin_data, qf, vf))
         grav = np.array(pin.computeGeneralizedGravity(self.pin_model, self.pin_data, qf))
@@ -530,6 +614,10 @@ def load_prototype(name_or_path, *, fixed_base: bool | None = None) -> RobotMode
         A file that is not a valid prototype or URDF.
     """
     spec, urdf_text, source = None, None, None
+    if not isinstance(name_or_path, (str, os.PathLike, PrototypeSpec)):
+        raise FlapwingTypeError(
+            f"a prototype is a name ({', '.join(PROTOTYPE_NAMES)}), a .toml or .urdf path or a "
+            f"PrototypeSpec, not {name_or_path!r}")
     if isinstance(name_or_path, PrototypeSpec):
         spec = name_or_path
         urdf_text, source = urdf_xml(spec), f"<spec {spec.name}>"

@@ -8,11 +8,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .plots import plot_result
 from .sim.experiment import build_simulation, load_experiment
 from .sim.flight import flight_metrics
 from .sim.metrics import compute_metrics, write_metrics
-from .sim.result import SimulationResult
+from .sim.result import SimulationResult, check_writable_folder
 
 log = logging.getLogger(__name__)
 
@@ -56,8 +55,9 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
     ``diverged``, partial series).
     """
     cfg = load_experiment(name_or_path, overrides)
-    name = cfg["name"]
+    name = cfg.name
     folder = Path(out_dir) if out_dir is not None else Path("out") / name
+    check_writable_folder(folder)
     sim = build_simulation(cfg)
     bar = ProgressBar(name) if progress else None
     result = sim.run(progress=bar)
@@ -75,6 +75,8 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
     write_metrics(metrics, folder)
     paths = []
     if figures and result.t.size > 1:
+        from .plots import plot_result  # matplotlib: imported when figures are drawn
+
         names = [s.name for s in sim.plant.aero.sections] if sim.plant.aero else None
         paths = plot_result(result, folder, section_names=names, layout=layout)
     return ExperimentRun(name, folder, result, metrics, paths)

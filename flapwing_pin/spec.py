@@ -12,11 +12,14 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+from pydantic.dataclasses import dataclass as schema
 
 from ._toml import read_toml
 from .errors import FlapwingValueError, ModelFileError
+from .schema import STRICT, Number, Positive, Text, Vector3, setting, validate
 
 PROTOTYPE_DIR = Path(__file__).parent / "prototypes"
 PROTOTYPE_NAMES = ("daedalus", "larus", "icarus")
@@ -70,6 +73,31 @@ def dh_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
     )
 
 
+def check_inertia(inertia, where: str) -> np.ndarray:
+    """``inertia`` as a physical 3×3 inertia about a COM, or a :class:`FlapwingValueError`.
+
+    Finite, symmetric, positive semi-definite, and its principal moments satisfy the triangle
+    inequality ``I_a + I_b ≥ I_c`` (every real body's do). Semi-definite, not definite: the
+    thesis's links are thin rods with no inertia about their own axis, which is physical.
+    """
+    mat = np.asarray(inertia, dtype=float)
+    if mat.shape != (3, 3) or not np.all(np.isfinite(mat)):
+        shown = mat.tolist() if mat.ndim else inertia
+        raise FlapwingValueError(f"{where}: inertia must be a finite 3x3 matrix, got {shown}")
+    scale = max(np.abs(mat).max(), 1e-300)
+    if not np.allclose(mat, mat.T, rtol=0, atol=1e-12 * scale):
+        raise FlapwingValueError(f"{where}: inertia must be symmetric, got {mat.tolist()}")
+    moments = np.linalg.eigvalsh(mat)
+    if moments.min() < -1e-12 * scale:
+        raise FlapwingValueError(f"{where}: inertia must be positive semi-definite, its "
+                                 f"principal moments are {moments.tolist()}")
+    if moments[0] + moments[1] < moments[2] - 1e-9 * scale:
+        raise FlapwingValueError(
+            f"{where}: principal moments {moments.tolist()} violate the triangle inequality "
+            "I1 + I2 >= I3: no body has this inertia")
+    return mat
+
+
 @dataclass(frozen=True)
 class Mimic:
     """A joint whose angle follows another: ``q = multiplier · q_primary + offset``."""
@@ -102,15 +130,16 @@ class LinkSpec:
     mimic: Mimic | None = None
 
     def __post_init__(self):
-        if self.mass < 0.0 or not math.isfinite(self.mass):
-            raise FlapwingValueError(f"link {self.name!r}: mass must be >= 0, got {self.mass}")
-        inertia = np.asarray(self.inertia, dtype=float)
-        if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T):
-            raise FlapwingValueError(f"link {self.name!r}: inertia must be a symmetric 3x3")
-        if np.linalg.eigvalsh(inertia).min() < -1e-15:
-            raise FlapwingValueError(f"link {self.name!r}: inertia must be positive semidefinite")
-        if len(self.com) != 3:
-            raise FlapwingValueError(f"link {self.name!r}: com must have 3 entries")
+        if not (math.isfinite(self.mass) and self.mass > 0.0):
+            raise FlapwingValueError(f"link {self.name!r}: mass must be > 0 kg, got {self.mass}")
+        check_inertia(self.inertia, f"link {self.name!r}")
+        if len(self.com) != 3 or not all(math.isfinite(c) for c in self.com):
+            raise FlapwingValueError(f"link {self.name!r}: com must be 3 finite numbers, got "
+                                     f"{self.com}")
+        for key in ("d", "a", "alpha"):
+            if not math.isfinite(getattr(self, key)):
+                raise FlapwingValueError(f"link {self.name!r}: {key} must be finite, got "
+                                         f"{getattr(self, key)}")
         if not self.limit[0] < self.limit[1]:
             raise FlapwingValueError(f"link {self.name!r}: limit {self.limit} is not increasing")
         if self.sign not in (1.0, -1.0):
@@ -153,6 +182,11 @@ class BodySpec:
     inertia: tuple  # 3×3 [kg m²] about the COM, body axes
     com: tuple  # [m] in the body frame
     size: tuple = (0.3, 0.08, 0.08)  # [m] visual box
+
+    def __post_init__(self):
+        if not (math.isfinite(self.mass) and self.mass > 0.0):
+            raise FlapwingValueError(f"body {self.name!r}: mass must be > 0 kg, got {self.mass}")
+        check_inertia(self.inertia, f"body {self.name!r}")
 
 
 @dataclass(frozen=True)
@@ -197,6 +231,8 @@ class PrototypeSpec:
     source: str = ""  # the data file it was read from, for messages
 
     def __post_init__(self):
+        if not self.links:
+            raise FlapwingValueError(f"{self.name}: a prototype needs at least one joint")
         if self.base not in ("fixed", "floating"):
             raise FlapwingValueError(f"base must be 'fixed' or 'floating', got {self.base!r}")
         if self.base == "floating" and self.body is None:
@@ -334,36 +370,115 @@ class PrototypeSpec:
         return dataclasses.replace(self, sections=sections)
 
 
-def _inertia(table: dict, where: str) -> tuple:
-    if "inertia" in table:
-        mat = np.asarray(table["inertia"], dtype=float)
-    elif "inertia_diag" in table:
-        mat = np.diag(np.asarray(table["inertia_diag"], dtype=float))
-    else:
-        raise ModelFileError(f"{where}: needs 'inertia' (3x3) or 'inertia_diag' (3 values)")
-    if mat.shape != (3, 3):
-        raise ModelFileError(f"{where}: inertia must be 3x3, got shape {mat.shape}")
-    return tuple(map(tuple, mat))
+Matrix3 = tuple[Vector3, Vector3, Vector3]
+Axes = tuple[Text, Text, Text]
 
 
-def _angle(table: dict, key: str, where: str, default=None) -> float:
-    if key + "_deg" in table:
-        return math.radians(float(table[key + "_deg"]))
-    if key in table:
-        return float(table[key])
-    if default is not None:
-        return default
-    raise ModelFileError(f"{where}: missing '{key}_deg' (or '{key}' in rad)")
+@schema(config=STRICT)
+class MimicFile:
+    """A joint that follows another: ``q = multiplier · q_primary + offset``."""
+
+    joint: Text = setting(doc="the primary (actuated) joint")
+    multiplier: Number = setting(doc="gear ratio")
+    offset: Number = setting(0.0, "offset", "rad")
 
 
-def _origin(table: dict, where: str) -> tuple:
+@schema(config=STRICT)
+class LinkFile:
+    """One DH link and its joint (``T = Rz(θ) Tz(d) Tx(a) Rx(α)``)."""
+
+    name: Text = setting(doc="link name")
+    joint: Text = setting(doc="joint name")
+    d: Number = setting(doc="DH offset along z_{i-1}", unit="m")
+    a: Number = setting(doc="DH length along x_i", unit="m")
+    mass: Positive = setting(doc="link mass", unit="kg")
+    com: Vector3 = setting(doc="centre of mass (see com_reference)", unit="m")
+    alpha_deg: Number | None = setting(None, "DH twist", "deg")
+    alpha: Number | None = setting(None, "DH twist (instead of alpha_deg)", "rad")
+    inertia: Matrix3 | None = setting(None, "inertia about the COM, DH frame i axes", "kg m²")
+    inertia_diag: Vector3 | None = setting(None, "diagonal inertia (instead of inertia)",
+                                           "kg m²")
+    limit_deg: tuple[Number, Number] = setting((-180.0, 180.0), "joint range", "deg")
+    velocity_limit: Positive = setting(40.0, "velocity limit", "rad/s")
+    effort_limit: Positive = setting(10.0, "effort limit", "N m")
+    sign: Literal[1, -1, 1.0, -1.0] = setting(1.0, "θ_i = sign · q (the thesis's left wing)")
+    mimic: MimicFile | None = setting(None, "follow another joint")
+
+
+@schema(config=STRICT)
+class ChainFile:
+    """A serial chain of DH links whose frame 0 is fixed in ``parent``."""
+
+    name: Text = setting(doc="chain name")
+    links: tuple[LinkFile, ...] = setting(doc="the links, base to tip", min_length=1)
+    parent: Text = setting("base", "the link frame 0 is fixed in")
+    origin_xyz: Vector3 = setting((0.0, 0.0, 0.0), "frame 0 in the parent link", "m")
+    origin_axes: Axes | None = setting(None, "frame 0's axes as signed parent axes")
+    origin_rpy_deg: Vector3 | None = setting(None, "frame 0's roll, pitch, yaw", "deg")
+
+
+@schema(config=STRICT)
+class SectionFile:
+    """A wing section: aerodynamic centre and section frame B fixed in a link."""
+
+    name: Text = setting(doc="section name")
+    link: Text = setting(doc="the link it is fixed in")
+    ac: Vector3 = setting(doc="aerodynamic centre in DH frame i", unit="m")
+    area: Number = setting(doc="2-D area", unit="m²", ge=0.0)
+    axes: Axes | None = setting(None, "B axes (forward, right, down) as signed link axes")
+    rotation: Matrix3 | None = setting(None, "B axes as columns (instead of axes)")
+
+
+@schema(config=STRICT)
+class BodyFile:
+    """The floating root body."""
+
+    mass: Positive = setting(doc="body mass", unit="kg")
+    name: Text = setting("body", "link name")
+    inertia: Matrix3 | None = setting(None, "inertia about the COM, body axes", "kg m²")
+    inertia_diag: Vector3 | None = setting(None, "diagonal inertia", "kg m²")
+    com: Vector3 = setting((0.0, 0.0, 0.0), "centre of mass, body frame", "m")
+    size: tuple[Positive, Positive, Positive] = setting((0.3, 0.08, 0.08), "visual box", "m")
+
+
+@schema(config=STRICT)
+class PrototypeFile:
+    """A prototype data file (``flapwing_pin/prototypes/*.toml``)."""
+
+    name: Text = setting(doc="prototype name")
+    chains: tuple[ChainFile, ...] = setting(doc="serial chains", min_length=1)
+    description: Text = setting("", "one line")
+    base: Literal["fixed", "floating"] = setting("fixed", "fixed or floating base")
+    com_reference: Literal[COM_REFERENCES] = setting("proximal_joint",
+                                                     "what the COM tables are measured from")
+    gravity: Vector3 = setting((0.0, 0.0, -9.81), "gravity, world axes", "m/s²")
+    home_deg: dict[str, Number] = setting(default_factory=dict, doc="reference pose", unit="deg")
+    body: BodyFile | None = setting(None, "the floating body (base = \"floating\")")
+    sections: tuple[SectionFile, ...] = setting((), "wing sections")
+
+
+def _one_of(table, first: str, second: str, where: str):
+    a, b = getattr(table, first), getattr(table, second)
+    if (a is None) == (b is None):
+        raise ModelFileError(f"{where}: give exactly one of {first!r} and {second!r}")
+    return (first, a) if a is not None else (second, b)
+
+
+def _inertia(table, where: str) -> tuple:
+    key, value = _one_of(table, "inertia", "inertia_diag", where)
+    mat = np.diag(value) if key == "inertia_diag" else np.asarray(value, dtype=float)
+    return tuple(map(tuple, np.asarray(mat, dtype=float)))
+
+
+def _origin(chain: ChainFile, where: str) -> tuple:
     pose = np.eye(4)
-    pose[:3, 3] = np.asarray(table.get("origin_xyz", (0.0, 0.0, 0.0)), dtype=float)
-    if "origin_axes" in table:
-        pose[:3, :3] = axes_to_rotation(table["origin_axes"])
-    elif "origin_rpy_deg" in table:
-        roll, pitch, yaw = np.radians(np.asarray(table["origin_rpy_deg"], dtype=float))
-        pose[:3, :3] = _rpy_matrix(roll, pitch, yaw)
+    pose[:3, 3] = chain.origin_xyz
+    if chain.origin_axes is not None and chain.origin_rpy_deg is not None:
+        raise ModelFileError(f"{where}: give origin_axes or origin_rpy_deg, not both")
+    if chain.origin_axes is not None:
+        pose[:3, :3] = axes_to_rotation(chain.origin_axes)
+    elif chain.origin_rpy_deg is not None:
+        pose[:3, :3] = _rpy_matrix(*np.radians(chain.origin_rpy_deg))
     return tuple(map(tuple, pose))
 
 
@@ -380,84 +495,56 @@ def _rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     )
 
 
-def _link(table: dict, where: str) -> LinkSpec:
-    where = f"{where}, link {table.get('name', '?')!r}"
+def _link(link: LinkFile, where: str) -> LinkSpec:
+    where = f"{where}, link {link.name!r}"
+    _, alpha = _one_of(link, "alpha_deg", "alpha", where)
+    if link.alpha is None:
+        alpha = math.radians(alpha)
+    mimic = None if link.mimic is None else Mimic(link.mimic.joint, link.mimic.multiplier,
+                                                  link.mimic.offset)
     try:
-        mimic = None
-        if "mimic" in table:
-            m = table["mimic"]
-            mimic = Mimic(str(m["joint"]), float(m["multiplier"]), float(m.get("offset", 0.0)))
-        limit = tuple(math.radians(x) for x in table.get("limit_deg", (-180.0, 180.0)))
-        return LinkSpec(
-            name=str(table["name"]),
-            joint=str(table["joint"]),
-            d=float(table["d"]),
-            a=float(table["a"]),
-            alpha=_angle(table, "alpha", where),
-            mass=float(table["mass"]),
-            inertia=_inertia(table, where),
-            com=tuple(float(x) for x in table["com"]),
-            limit=limit,
-            velocity_limit=float(table.get("velocity_limit", 40.0)),
-            effort_limit=float(table.get("effort_limit", 10.0)),
-            sign=float(table.get("sign", 1.0)),
-            mimic=mimic,
-        )
-    except KeyError as err:
-        raise ModelFileError(f"{where}: missing key {err}") from err
+        return LinkSpec(name=link.name, joint=link.joint, d=link.d, a=link.a, alpha=alpha,
+                        mass=link.mass, inertia=_inertia(link, where), com=tuple(link.com),
+                        limit=tuple(math.radians(x) for x in link.limit_deg),
+                        velocity_limit=link.velocity_limit, effort_limit=link.effort_limit,
+                        sign=float(link.sign), mimic=mimic)
     except FlapwingValueError as err:
         raise ModelFileError(f"{where}: {err}") from err
 
 
 def spec_from_dict(data: dict, source: str = "<dict>") -> PrototypeSpec:
-    """Build a :class:`PrototypeSpec` from the parsed contents of a data file."""
+    """Build a :class:`PrototypeSpec` from the parsed contents of a data file.
+
+    The file is checked against :class:`PrototypeFile` (unknown keys, types, NaN) and every
+    number against physics (positive masses, inertias positive semi-definite and within the
+    triangle inequality, increasing joint ranges) before anything reaches urdfdom.
+    """
     try:
-        chains = tuple(
-            ChainSpec(
-                name=str(c["name"]),
-                parent=str(c.get("parent", "base")),
-                origin=_origin(c, f"{source}, chain {c['name']!r}"),
-                links=tuple(_link(link, f"{source}, chain {c['name']!r}") for link in c["links"]),
-            )
-            for c in data["chains"]
-        )
-        body = None
-        if "body" in data:
-            b = data["body"]
-            body = BodySpec(
-                name=str(b.get("name", "body")),
-                mass=float(b["mass"]),
-                inertia=_inertia(b, f"{source}, [body]"),
-                com=tuple(float(x) for x in b.get("com", (0.0, 0.0, 0.0))),
-                size=tuple(float(x) for x in b.get("size", (0.3, 0.08, 0.08))),
-            )
+        file = validate(PrototypeFile, data, source)
+    except FlapwingValueError as err:
+        raise ModelFileError(str(err)) from None
+    chains = tuple(
+        ChainSpec(name=c.name, parent=c.parent, origin=_origin(c, f"{source}, chain {c.name!r}"),
+                  links=tuple(_link(link, f"{source}, chain {c.name!r}") for link in c.links))
+        for c in file.chains)
+    body = None
+    if file.body is not None:
+        b = file.body
+        body = BodySpec(name=b.name, mass=b.mass, inertia=_inertia(b, f"{source}, [body]"),
+                        com=tuple(b.com), size=tuple(b.size))
+    try:
         sections = tuple(
-            SectionSpec(
-                name=str(s["name"]),
-                link=str(s["link"]),
-                ac=tuple(float(x) for x in s["ac"]),
-                rotation=tuple(map(tuple, axes_to_rotation(s["axes"])))
-                if "axes" in s
-                else tuple(map(tuple, np.asarray(s["rotation"], dtype=float))),
-                area=float(s["area"]),
-            )
-            for s in data.get("sections", [])
-        )
-        home = tuple((str(k), math.radians(float(v))) for k, v in data.get("home_deg", {}).items())
+            SectionSpec(name=sec.name, link=sec.link, ac=tuple(sec.ac), area=sec.area,
+                        rotation=tuple(map(tuple, axes_to_rotation(sec.axes)))
+                        if _one_of(sec, "axes", "rotation",
+                                   f"{source}, section {sec.name!r}")[0] == "axes"
+                        else tuple(map(tuple, np.asarray(sec.rotation, dtype=float))))
+            for sec in file.sections)
         return PrototypeSpec(
-            name=str(data["name"]),
-            description=str(data.get("description", "")),
-            base=str(data.get("base", "fixed")),
-            chains=chains,
-            sections=sections,
-            body=body,
-            com_reference=str(data.get("com_reference", "proximal_joint")),
-            gravity=tuple(float(x) for x in data.get("gravity", (0.0, 0.0, -9.81))),
-            home=home,
-            source=source,
-        )
-    except KeyError as err:
-        raise ModelFileError(f"{source}: missing key {err}") from err
+            name=file.name, description=file.description, base=file.base, chains=chains,
+            sections=sections, body=body, com_reference=file.com_reference,
+            gravity=tuple(file.gravity),
+            home=tuple((k, math.radians(v)) for k, v in file.home_deg.items()), source=source)
     except FlapwingValueError as err:
         if isinstance(err, ModelFileError):
             raise

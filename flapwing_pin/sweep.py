@@ -37,11 +37,16 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Discriminator, Tag
+from pydantic.dataclasses import dataclass as schema
 
 from ._toml import read_toml
 from .errors import FlapwingError, FlapwingValueError, ModelFileError
+from .schema import STRICT, Integer, Number, Positive, Text, setting, validate
+from .sim.config import NAME_PATTERN
 from .sim.experiment import build_simulation, load_experiment
 from .sim.metrics import compute_metrics
 from .sim.result import atomic_write_text
@@ -77,16 +82,117 @@ def _toml_value(value) -> str:
     return str(value)
 
 
+@schema(config=STRICT)
+class UniformDraw:
+    """Uniform on [low, high]."""
+
+    kind: Literal["uniform"] = setting("uniform", "distribution")
+    low: Number = setting(doc="lower bound")
+    high: Number = setting(doc="upper bound")
+
+
+@schema(config=STRICT)
+class IntegerDraw:
+    """Uniform over the integers low … high (both included)."""
+
+    kind: Literal["integer"] = setting("integer", "distribution")
+    low: Integer = setting(doc="lowest value")
+    high: Integer = setting(doc="highest value")
+
+
+@schema(config=STRICT)
+class NormalDraw:
+    """Normal with mean and standard deviation."""
+
+    kind: Literal["normal"] = setting("normal", "distribution")
+    std: Positive = setting(doc="standard deviation")
+    mean: Number = setting(0.0, "mean")
+
+
+@schema(config=STRICT)
+class ChoiceDraw:
+    """One of the values, uniformly."""
+
+    kind: Literal["choice"] = setting("choice", "distribution")
+    values: tuple[Any, ...] = setting(doc="the values", min_length=1)
+
+
+Draw = Annotated[
+    Annotated[UniformDraw, Tag("uniform")] | Annotated[IntegerDraw, Tag("integer")]
+    | Annotated[NormalDraw, Tag("normal")] | Annotated[ChoiceDraw, Tag("choice")],
+    Discriminator(lambda v: v.get("kind", "uniform") if isinstance(v, dict)
+                  else getattr(v, "kind", "uniform"))]
+
+
+@schema(config=STRICT)
+class SweepFile:
+    """A sweep file: a base experiment, common overrides, a grid and/or seeded draws.
+
+    ``[random]`` holds ``count`` and ``seed`` beside one draw per experiment key.
+    """
+
+    base: Text = setting(doc="the experiment every case starts from (a name or a path)")
+    name: Text = setting("sweep", "the sweep's name (its output folder)", pattern=NAME_PATTERN)
+    description: Text = setting("", "one line")
+    set: tuple[Text, ...] = setting((), "overrides common to every case (KEY=VALUE)")
+    grid: dict[str, tuple[Any, ...]] = setting(default_factory=dict,
+                                               doc="experiment key → values (every combination)")
+    random: dict[str, Any] | None = setting(None, "count, seed and a draw per experiment key")
+
+
 def load_sweep(path) -> dict:
-    """Read a sweep file."""
+    """Read and check a sweep file: its keys, and every case's experiment configuration.
+
+    Every case is built (not run) before any runs, so a misspelled or invalid key fails here
+    with the case it belongs to, not after hours of a sweep where nothing varied.
+    """
     path = Path(path)
-    cfg = read_toml(path, "sweep file")
-    if "base" not in cfg:
-        raise ModelFileError(f"{path}: a sweep file needs base = \"<experiment>\"")
-    if "grid" not in cfg and "random" not in cfg:
+    raw = read_toml(path, "sweep file")
+    raw.setdefault("name", path.stem)
+    checked = validate(SweepFile, raw, str(path))
+    if not checked.grid and not checked.random:
         raise ModelFileError(f"{path}: a sweep file needs a [grid] or a [random] table")
-    cfg.setdefault("name", path.stem)
+    empty = [k for k, v in checked.grid.items() if not v]
+    if empty:
+        raise FlapwingValueError(f"{path}: grid.{empty[0]} needs at least one value")
+    if checked.random is not None:
+        draws = dict(checked.random)
+        count, seed = draws.pop("count", 1), draws.pop("seed", 0)
+        for key, value in (("count", count), ("seed", seed)):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise FlapwingValueError(f"{path}: random.{key} = {value!r}: expected an integer")
+        if count < 1:
+            raise FlapwingValueError(f"{path}: random.count = {count}: expected at least 1")
+        for key, draw in draws.items():
+            _check_draw(draw, key, str(path))
+    cfg = dict(raw)
+    base = str(checked.base)
+    if not Path(base).is_absolute() and (path.parent / base).is_file():
+        cfg["base"] = str((path.parent / base).resolve())
+    for case in sweep_cases(cfg):
+        try:
+            load_experiment(cfg["base"], list(cfg.get("set", [])) + case.overrides)
+        except FlapwingError as err:
+            inputs = ", ".join(f"{k}={v!r}" for k, v in case.inputs)
+            raise FlapwingValueError(f"{path}: case {case.index} ({inputs}): {err}") from None
     return cfg
+
+
+def _check_draw(draw, key: str, where: str) -> None:
+    """One ``[random]`` entry as a :data:`Draw` (messages name it ``random.<key>``)."""
+    try:
+        checked = validate(_DrawTable, {"draw": draw}, where).draw
+    except FlapwingValueError as err:
+        text = str(err).replace("'draw.", f"'random.{key}.").replace(" draw.", f" random.{key}.")
+        raise FlapwingValueError(text.replace(" draw ", f" random.{key} ")) from None
+    if isinstance(checked, (UniformDraw, IntegerDraw)) and not checked.low < checked.high:
+        raise FlapwingValueError(f"{where}: random.{key}: low = {checked.low} must be below "
+                                 f"high = {checked.high}")
+
+
+@schema(config=STRICT)
+class _DrawTable:
+    draw: Draw = setting(doc="a random draw")
 
 
 def _draw(spec: dict, rng: np.random.Generator, key: str):
@@ -97,11 +203,8 @@ def _draw(spec: dict, rng: np.random.Generator, key: str):
         return int(rng.integers(int(spec["low"]), int(spec["high"]) + 1))
     if kind == "normal":
         return float(rng.normal(float(spec.get("mean", 0.0)), float(spec["std"])))
-    if kind == "choice":
-        values = spec["values"]
-        return values[int(rng.integers(0, len(values)))]
-    raise FlapwingValueError(f"random parameter {key!r}: unknown kind {kind!r}; expected "
-                             "uniform, integer, normal or choice")
+    values = spec["values"]
+    return values[int(rng.integers(0, len(values)))]
 
 
 def sweep_cases(cfg: dict) -> list[SweepCase]:

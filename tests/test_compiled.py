@@ -240,9 +240,8 @@ OPTIONS = {
     "rk4": ['simulation.integrator="rk4"', "simulation.dt=2e-5"],
     "ros2": ['simulation.integrator="ros2"', "simulation.dt=2.5e-4"],
     "heun": ['simulation.integrator="heun"', "simulation.dt=1e-5"],
-    "computed_torque": ['controller.law="computed_torque"'],
-    "computed_torque_aero_unknown": ['controller.law="computed_torque"',
-                                     "controller.aero_known=false"],
+    "computed_torque": ['controller={law="computed_torque"}'],
+    "computed_torque_aero_unknown": ['controller={law="computed_torque", aero_known=false}'],
 }
 
 

@@ -24,7 +24,7 @@ def test_wheel_contains_data_and_works_without_the_checkout(tmp_path):
     code = ("import flapwing_pin as fp, numpy as np; m = fp.load_prototype('larus'); "
             "print(fp.__file__); print(m.mass_matrix(np.zeros(4))[0, 0]); "
             "from flapwing_pin.sim.experiment import load_experiment; "
-            "print(load_experiment('e3')['name'])")
+            "print(load_experiment('e3').name)")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=tmp_path, env={"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"},
                          timeout=120)

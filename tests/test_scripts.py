@@ -37,3 +37,15 @@ def test_robustness_study_runs(tmp_path):
     assert out.returncode == 0, out.stderr[-1500:]
     page = (tmp_path / "docs" / "robustness.md").read_text()
     assert "### saturation" in page and "| 0.5 |" in page
+
+
+def test_readme_library_example_runs(tmp_path):
+    """The README's library example, as written (run in a scratch folder)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    code = text.split("## As a library", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-1500:]
+    assert (tmp_path / "out" / "my_run" / "result.json").is_file()
+    assert (tmp_path / "out" / "my_run" / "joint_errors.png").is_file()
+    assert (tmp_path / "out" / "e3_short" / "metrics.json").is_file()

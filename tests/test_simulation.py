@@ -43,31 +43,30 @@ def test_experiments_run_end_to_end(name, tmp_path):
 
 def test_experiment_files_follow_the_digest():
     e1, e2, e3, e4 = (load_experiment(n) for n in ("e1", "e2", "e3", "e4"))
-    assert e1["aero"]["areas"] == [0.0, 1.0, 0.0, 0.0] and e1["controller"]["gamma"] == 1000.0
-    assert e2["aero"]["areas"] == [0.0, 0.25, 0.1, 0.05] and e2["controller"]["gamma"] == 100.0
-    assert (e3["controller"]["GOmega"], e3["controller"]["Lambda"], e3["controller"]["GD"]) == (
-        50.0, 1.0, 1.0)
-    assert e4["prototype"] == "larus" and e4["controller"] == e3["controller"]
+    assert e1.aero.override_areas == (0.0, 1.0, 0.0, 0.0) and e1.controller.gamma == 1000.0
+    assert e2.aero.override_areas == (0.0, 0.25, 0.1, 0.05) and e2.controller.gamma == 100.0
+    assert (e3.controller.GOmega, e3.controller.Lambda, e3.controller.GD) == (50.0, 1.0, 1.0)
+    assert e4.prototype == "larus" and e4.controller == e3.controller
     for cfg in (e1, e2, e3, e4):
-        assert cfg["aero"]["wind"] == [0.0, -5.0, 0.0] and cfg["aero"]["rho"] == 1.2
-        assert cfg["trajectory"]["amplitude_deg"] == 15.0
+        assert cfg.aero.wind == (0.0, -5.0, 0.0) and cfg.aero.rho == 1.2
+        assert cfg.trajectory.amplitude_deg == 15.0
     assert {e["name"] for e in list_experiments()} >= set(EXPERIMENTS)
     sim = build_simulation(load_experiment("e3"))
     np.testing.assert_allclose(sim.omega0, 0.9 * sim.omega_true)
 
 
 def test_overrides_and_bad_experiments():
-    cfg = load_experiment("e3", ["controller.GOmega=100", "aero.areas=[0, 1, 0, 0]",
+    cfg = load_experiment("e3", ["controller.GOmega=100", "aero.override_areas=[0, 1, 0, 0]",
                                  'controller.update="inverse"'])
-    assert cfg["controller"]["GOmega"] == 100
-    assert cfg["aero"]["areas"] == [0, 1, 0, 0]
-    assert cfg["controller"]["update"] == "inverse"
+    assert cfg.controller.GOmega == 100
+    assert cfg.aero.override_areas == (0, 1, 0, 0)
+    assert cfg.controller.update == "inverse"
     with pytest.raises(fp.FlapwingError, match="unknown experiment 'e99'"):
         load_experiment("e99")
     with pytest.raises(fp.FlapwingError, match="must look like section.key=value"):
         load_experiment("e3", ["controller.GOmega"])
-    with pytest.raises(fp.FlapwingError, match="unknown control law 'pid'"):
-        build_simulation(load_experiment("e3", ['controller.law="pid"']))
+    with pytest.raises(fp.FlapwingError, match="controller.law = 'pid': expected one of"):
+        load_experiment("e3", ['controller.law="pid"'])
 
 
 def _ct_loop(dt, integrator="rk4", duration=0.4):

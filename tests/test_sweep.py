@@ -8,6 +8,7 @@ import pytest
 import flapwing_pin as fp
 from flapwing_pin.aero.wind import DrydenTurbulence, SineGust
 from flapwing_pin.cli import main as cli_main
+from flapwing_pin.sim.config import UncertaintyConfig
 from flapwing_pin.sim.experiment import build_simulation, load_experiment, uncertainty_factors
 from flapwing_pin.sweep import (
     TIMING_COLUMNS,
@@ -88,14 +89,15 @@ def test_saturation_and_divergence_in_a_sweep(tmp_path):
 
 def test_plant_uncertainty_is_seeded_and_bounded():
     spec = fp.load_spec("daedalus")
-    f1 = uncertainty_factors(spec, {"mass": 0.2, "length": 0.1, "seed": 3})
-    f2 = uncertainty_factors(spec, {"mass": 0.2, "length": 0.1, "seed": 3})
+    f1 = uncertainty_factors(spec, UncertaintyConfig(mass=0.2, length=0.1, seed=3))
+    f2 = uncertainty_factors(spec, UncertaintyConfig(mass=0.2, length=0.1, seed=3))
     assert f1 == f2
     assert all(0.8 <= x <= 1.2 for x in f1["mass"].values())
     assert all(0.9 <= x <= 1.1 for x in f1["length"].values())
-    assert uncertainty_factors(spec, {}) is None
-    with pytest.raises(fp.FlapwingError, match="uncertainty.mass must be in"):
-        uncertainty_factors(spec, {"mass": 1.5})
+    assert uncertainty_factors(spec, UncertaintyConfig()) is None
+    assert uncertainty_factors(spec, None) is None
+    with pytest.raises(fp.FlapwingError, match="uncertainty.mass = 1.5: input should be less"):
+        load_experiment("e3", ["uncertainty.mass=1.5"])
     sim = build_simulation(load_experiment("e3", ["uncertainty.mass=0.2", "uncertainty.seed=3"]))
     assert sim.plant.model is not sim.controller.model
     assert sim.plant.model.spec.mass != pytest.approx(sim.controller.model.spec.mass)

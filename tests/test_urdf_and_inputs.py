@@ -180,7 +180,7 @@ def test_bad_data_values():
     spec = fp.load_spec("daedalus")
     with pytest.raises(fp.FlapwingError, match=r"area must be a finite number >= 0"):
         spec.with_areas([0.0, -0.1, 0.1, 0.05])
-    with pytest.raises(fp.FlapwingError, match="mass must be >= 0"):
+    with pytest.raises(fp.FlapwingError, match="mass must be > 0 kg"):
         spec.replace_link("link2", mass=-1.0)
     with pytest.raises(fp.FlapwingError, match="has no link 'link9'"):
         spec.replace_link("link9", mass=1.0)

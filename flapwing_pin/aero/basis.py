@@ -16,6 +16,7 @@ from .._validate import check_choice
 from ..errors import FlapwingValueError
 
 END_POLICIES = ("clamp", "zero", "extend")
+THESIS_NODES_DEG = (-22.5, 22.5, 5.625)  # [deg] first node, last node, spacing (Section 3.3.2)
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,12 @@ class HatBasis:
     @classmethod
     def thesis(cls, end_policy: str = "clamp") -> HatBasis:
         """The thesis's nine hats, −22.5° … 22.5° every 5.625° (Section 3.3.2)."""
-        return cls.uniform(-22.5, 22.5, 5.625, end_policy)
+        return cls.uniform(*THESIS_NODES_DEG, end_policy)
+
+    def describe(self) -> dict:
+        """Nodes [deg] and end policy, JSON-serialisable."""
+        return {"nodes_deg": [math.degrees(x) for x in self.nodes],
+                "end_policy": self.end_policy}
 
     @property
     def size(self) -> int:

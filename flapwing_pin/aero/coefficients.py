@@ -31,6 +31,10 @@ class CoefficientModel(ABC):
     def coefficients(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(c_L, c_D)`` at angles of attack ``alpha`` (one per section) [rad]."""
 
+    def describe(self) -> dict:
+        """The model as JSON-serialisable data (for result files)."""
+        return {"kind": type(self).__name__}
+
 
 @dataclass(frozen=True)
 class OmegaLayout:
@@ -127,6 +131,11 @@ class BasisCoefficients(CoefficientModel):
         layout = OmegaLayout(tuple(section_names), basis or HatBasis.thesis())
         return cls(layout, layout.from_blocks(THESIS_OMEGA_LIFT, THESIS_OMEGA_DRAG))
 
+    def describe(self):
+        """Basis and node values (lift and drag, one row per section)."""
+        return {"kind": "basis", "basis": self.layout.basis.describe(),
+                "lift": self._lift.tolist(), "drag": self._drag.tolist()}
+
     def coefficients(self, alpha):
         """Hat-basis lift and drag coefficients per section."""
         phi = self.layout.basis(alpha)  # (N, K)
@@ -193,6 +202,11 @@ class StallCoefficients(CoefficientModel):
         alpha = np.asarray(alpha, dtype=float)
         return self.cd0 + 2.0 * np.sin(alpha) ** 2
 
+    def describe(self):
+        """Parameters."""
+        return {"kind": "stall", "cl_alpha": self.cl_alpha, "alpha_stall": self.alpha_stall,
+                "cd0": self.cd0, "cl0": self.cl0}
+
     def coefficients(self, alpha):
         """Stall-model lift and drag of every section."""
         return self.lift(alpha), self.drag(alpha)
@@ -207,6 +221,11 @@ class CombinedCoefficients(CoefficientModel):
                 raise FlapwingTypeError(
                     f"{name} must be a CoefficientModel, got {type(model).__name__}")
         self.lift_model, self.drag_model = lift, drag
+
+    def describe(self):
+        """The two models."""
+        return {"kind": "combined", "lift": self.lift_model.describe(),
+                "drag": self.drag_model.describe()}
 
     def coefficients(self, alpha):
         """``c_L`` of the lift model, ``c_D`` of the drag model."""

@@ -55,11 +55,6 @@ class Wind:
         else:
             self._const = as_vector(value, 3, "wind")
 
-    @property
-    def is_constant(self) -> bool:
-        """Whether the wind is one constant vector."""
-        return self._const is not None
-
     def at(self, t: float, positions: np.ndarray) -> np.ndarray:
         """Wind velocity at each of ``positions`` ``(N, 3)`` at time ``t``: ``(N, 3)``."""
         if self._const is not None:
@@ -73,6 +68,14 @@ class Wind:
                 f"wind at t={t} must be a finite 3-vector or an (N, 3) array, got {value!r}"
             )
         return value
+
+    def describe(self) -> dict:
+        """The wind as JSON-serialisable data: its vector, its model's parameters, or its repr."""
+        if self._const is not None:
+            return {"kind": "steady", "mean": self._const.tolist()}
+        describe = getattr(self._func, "describe", None)
+        return describe() if callable(describe) else {"kind": "function",
+                                                        "function": repr(self._func)}
 
     def __repr__(self) -> str:
         return f"Wind({self._const.tolist() if self._const is not None else self._func!r})"
@@ -161,6 +164,8 @@ class QuasiSteadyAero:
                 raise FlapwingTypeError(f"sections must be SectionSpec, got {type(sec).__name__}")
         if not self.sections:
             raise FlapwingValueError(f"{model.name} has no wing sections")
+        if isinstance(rho, bool) or not isinstance(rho, (int, float, np.floating, np.integer)):
+            raise FlapwingTypeError(f"air density must be a number [kg/m^3], got {rho!r}")
         if not (np.isfinite(rho) and rho > 0.0):
             raise FlapwingValueError(f"air density must be > 0 kg/m^3, got {rho}")
         self.model = model
@@ -273,11 +278,6 @@ class QuasiSteadyAero:
         """
         arms = state.positions - np.asarray(point, dtype=float)
         return forces.force.sum(axis=0), np.cross(arms, forces.force).sum(axis=0)
-
-    @staticmethod
-    def joint_power(generalized_force: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Aerodynamic power into each coordinate, ``Q_{a,j} q̇_j`` [W]."""
-        return np.asarray(generalized_force) * np.asarray(v)
 
 
 __all__ = ["AIR_DENSITY", "THESIS_WIND", "AeroForces", "QuasiSteadyAero", "SectionState", "Wind",

@@ -10,7 +10,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from .._validate import as_vector
 from ..errors import FlapwingValueError
@@ -38,6 +37,12 @@ class SineGust:
                 f"{self.amplitude}")
         object.__setattr__(self, "_mean", mean)
         object.__setattr__(self, "_dir", direction / norm)
+
+    def describe(self) -> dict:
+        """Parameters, JSON-serialisable."""
+        return {"kind": "sine", "mean": self._mean.tolist(), "amplitude": self.amplitude,
+                "frequency": self.frequency, "direction": self._dir.tolist(),
+                "phase": self.phase}
 
     def __call__(self, t: float) -> np.ndarray:
         """Wind velocity at time ``t``."""
@@ -76,6 +81,8 @@ class DrydenTurbulence:
         if np.any(sigma < 0) or np.any(length <= 0) or self.duration <= 0 or self.dt <= 0:
             raise FlapwingValueError("turbulence needs sigma >= 0, length > 0, duration > 0, "
                                      "dt > 0")
+        from scipy import signal  # slow to import; only turbulence needs it
+
         n = int(math.ceil(self.duration / self.dt)) + 2
         times = np.arange(n) * self.dt
         rng = np.random.default_rng(self.seed)
@@ -103,6 +110,12 @@ class DrydenTurbulence:
             comps[2], up)
         object.__setattr__(self, "_series", series)
         object.__setattr__(self, "_times", times)
+
+    def describe(self) -> dict:
+        """Parameters, JSON-serialisable."""
+        return {"kind": "dryden", "mean": list(self.mean), "sigma": list(self.sigma),
+                "length": list(self.length), "duration": self.duration, "dt": self.dt,
+                "seed": self.seed}
 
     def __call__(self, t: float) -> np.ndarray:
         """Wind velocity at time ``t`` (linear interpolation of the seeded series)."""

@@ -3,7 +3,7 @@
 from .adaptive_dissipative import UPDATE_FORMS, AdaptiveDissipative
 from .adaptive_inversion import AdaptiveInversion
 from .approximate_inversion import SWITCHING_MODES, ApproximateInversion
-from .base import Controller, ControlOutput, Reference
+from .base import AdaptiveController, Controller, ControlOutput, ModelTerms, Reference
 from .computed_torque import ComputedTorque
 from .floating_base import FloatingBaseInversion
 
@@ -18,5 +18,6 @@ __all__ = [
     "ControlOutput",
     "FloatingBaseInversion",
     "Controller",
+    "ModelTerms",
     "Reference",
 ]

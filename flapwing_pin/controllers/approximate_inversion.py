@@ -109,4 +109,5 @@ class ApproximateInversion(Controller):
         """Gains and switching options."""
         return {"law": "approximate_inversion", "mode": self.mode, "k": self.k,
                 "epsilon": self.epsilon, "G0": self.G0.tolist(), "G1": self.G1.tolist(),
-                "Q": self.Q.tolist(), "invariant_level": self.invariant_level()}
+                "Q": self.Q.tolist(), "invariant_level": self.invariant_level(),
+                "predicted_model": self.model.describe()}

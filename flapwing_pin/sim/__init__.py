@@ -1,6 +1,8 @@
 """Fixed-step simulation of the closed loop: plant, controller, trajectory, results."""
 
-from .integrators import INTEGRATORS, ExplicitRungeKutta, get_integrator
+from .config import ExperimentConfig
+from .experiment import build_simulation, load_experiment
+from .integrators import INTEGRATORS, ExplicitRungeKutta, RosenbrockW, get_integrator
 from .plant import Plant, PlantStep
 from .result import SimulationResult
 from .simulator import Simulation, SimulationSettings
@@ -16,16 +18,20 @@ from .trajectory import (
 __all__ = [
     "INTEGRATORS",
     "ConstantTrajectory",
+    "ExperimentConfig",
     "ExplicitRungeKutta",
     "FunctionTrajectory",
     "Plant",
     "PlantStep",
+    "RosenbrockW",
     "Simulation",
     "SimulationResult",
     "SimulationSettings",
     "SinusoidTrajectory",
     "SplineTrajectory",
     "Trajectory",
+    "build_simulation",
     "get_integrator",
+    "load_experiment",
     "thesis_flapping",
 ]

@@ -1,9 +1,9 @@
 """Experiments as data files: ``flapwing_pin/experiments/<name>.toml`` → a :class:`Simulation`.
 
-An experiment file has the tables ``[simulation]``, ``[trajectory]``, ``[aero]``,
-``[controller]`` and optionally ``[predicted]`` (the perturbed model of approximate
-inversion) and ``[plant]`` (torque limits). Any value can be overridden with
-``section.key=value`` strings (TOML syntax for the value), as ``flapwing run --set`` does.
+:func:`load_experiment` reads a file (or a packaged name), applies ``section.key=value``
+overrides (TOML syntax for the value, as ``flapwing run --set`` passes them) and validates the
+result against the schema of :mod:`.config`; :func:`build_simulation` turns the validated
+:class:`~.config.ExperimentConfig` into the plant, controller, trajectory and settings.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from ..aero.coefficients import (
     stall_coefficients,
 )
 from ..aero.quasi_steady import QuasiSteadyAero
-from ..aero.wind import wind_from_config
+from ..aero.wind import DrydenTurbulence, SineGust
 from ..controllers import (
     AdaptiveDissipative,
     AdaptiveInversion,
@@ -37,24 +37,35 @@ from ..controllers import (
 )
 from ..errors import FlapwingValueError
 from ..model import load_prototype
-from ..spec import load_spec
+from ..schema import as_dict
+from ..spec import PROTOTYPE_NAMES, load_spec
+from .config import (
+    AdaptiveDissipativeConfig,
+    AdaptiveInversionConfig,
+    ApproximateInversionConfig,
+    ComputedTorqueConfig,
+    DrydenWind,
+    ExperimentConfig,
+    IcarusFlapping,
+    SineGustWind,
+    SteadyWind,
+    ThesisFlapping,
+)
 from .flight import body_pose, flapping_trajectory
 from .plant import Plant
 from .simulator import Simulation, SimulationSettings
 from .trajectory import SinusoidTrajectory, thesis_flapping
 
 EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
-LAWS = ("computed_torque", "approximate_inversion", "adaptive_inversion",
-        "adaptive_dissipative")
-TRUTHS = ("thesis", "zero", "stall")
-SECTION_FRAMES = ("physical", "thesis_literal")
-# fixed: a fixed-base prototype; mounted: a floating prototype held in a wind tunnel;
-# free_flight: a floating prototype under gravity and aerodynamics.
-MODES = ("fixed", "mounted", "free_flight")
 # The link-to-B rotation the thesis prints for every Daedalus section (Section 3.3.2), read as
 # v_B = R v_link. With the digest's conventions it gives β = ±90° at rest in the wind
 # (docs/aero.md); offered only to measure what the ruling changes.
 THESIS_LITERAL_B = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+
+
+def experiment_names() -> list[str]:
+    """The packaged experiments' names."""
+    return sorted(p.stem for p in EXPERIMENT_DIR.glob("*.toml"))
 
 
 def list_experiments() -> list[dict]:
@@ -62,110 +73,146 @@ def list_experiments() -> list[dict]:
     out = []
     for path in sorted(EXPERIMENT_DIR.glob("*.toml")):
         cfg = load_experiment(path)
-        out.append({"name": cfg["name"], "title": cfg.get("title", ""),
-                    "thesis": cfg.get("thesis", ""), "path": str(path)})
+        out.append({"name": cfg.name, "title": cfg.title, "thesis": cfg.thesis,
+                    "path": str(path)})
     return out
 
 
-def load_experiment(name_or_path, overrides=()) -> dict:
-    """The configuration of an experiment with ``overrides`` applied.
+def experiment_path(name_or_path) -> Path:
+    """The file of a packaged experiment name, or the path itself."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.is_file():
+        if not path.is_file():
+            raise FlapwingValueError(f"no experiment file {str(path)!r}")
+        return path
+    path = EXPERIMENT_DIR / f"{name_or_path}.toml"
+    if not path.is_file():
+        raise FlapwingValueError(
+            f"unknown experiment {str(name_or_path)!r}; expected one of {experiment_names()} "
+            "or the path of a .toml file")
+    return path
+
+
+def load_experiment(name_or_path, overrides=()) -> ExperimentConfig:
+    """The validated configuration of an experiment with ``overrides`` applied.
+
+    ``name_or_path``: a packaged name, the path of a TOML file, or an already parsed table
+    (a dict, e.g. the ``experiment`` record of a saved result). A relative ``prototype`` path
+    is read relative to the file that names it.
 
     Raises
     ------
     FlapwingValueError
-        Unknown experiment name or malformed override.
+        Unknown experiment, malformed override, or a configuration the schema refuses (the
+        message names the key, the value and what was expected).
     ModelFileError
-        A file that cannot be parsed.
+        A file that cannot be read or parsed.
     """
-    path = Path(name_or_path)
-    if not path.is_file():
-        path = EXPERIMENT_DIR / f"{name_or_path}.toml"
-    if not path.is_file():
-        names = sorted(p.stem for p in EXPERIMENT_DIR.glob("*.toml"))
-        raise FlapwingValueError(
-            f"unknown experiment {str(name_or_path)!r}; expected one of {names} or a .toml path"
-        )
-    cfg = read_toml(path, "experiment file")
-    cfg.setdefault("name", path.stem)
+    if isinstance(name_or_path, ExperimentConfig):
+        raw, where, folder = as_dict(name_or_path), f"experiment {name_or_path.name}", None
+    elif isinstance(name_or_path, dict):
+        raw, where, folder = copy.deepcopy(name_or_path), "experiment", None
+    else:
+        path = experiment_path(name_or_path)
+        raw, where, folder = read_toml(path, "experiment file"), str(path), path.parent
+        raw.setdefault("name", path.stem)
+    if folder is not None and isinstance(raw.get("prototype"), str):
+        raw["prototype"] = _resolve(raw["prototype"], folder)
     for item in overrides:
-        apply_override(cfg, item)
-    return cfg
+        apply_override(raw, item)
+    return ExperimentConfig.from_dict(raw, where)
+
+
+def _resolve(prototype: str, folder: Path) -> str:
+    """A prototype named in a file: a packaged name, or a path relative to that file."""
+    if prototype in PROTOTYPE_NAMES or Path(prototype).is_absolute():
+        return prototype
+    return str((folder / prototype).resolve())
 
 
 def apply_override(cfg: dict, item: str) -> None:
-    """Set ``cfg[a][b] = value`` from ``"a.b=value"`` (value in TOML syntax, else a string)."""
-    if "=" not in item:
+    """Set ``cfg[a][b] = value`` from ``"a.b=value"``.
+
+    The value is read as TOML (``true``, ``1e-3``, ``"text"``, ``[0, -5, 0]``,
+    ``{kind = "sine"}``); text that is not a TOML value is taken as a plain string, so that
+    ``simulation.integrator=rk4`` works, and the schema then refuses it wherever a string does
+    not belong (``False`` for a boolean, ``abc`` for a number).
+    """
+    if not isinstance(item, str) or "=" not in item:
         raise FlapwingValueError(f"override {item!r} must look like section.key=value")
     key, raw = item.split("=", 1)
-    parts = [p for p in key.strip().split(".") if p]
-    if not parts:
+    parts = key.strip().split(".")
+    if not key.strip() or any(not p for p in parts):
         raise FlapwingValueError(f"override {item!r} has an empty key")
     value = parse_value(raw.strip())
     if value is None:
         value = raw.strip()
     node = cfg
-    for part in parts[:-1]:
+    for depth, part in enumerate(parts[:-1]):
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
-            raise FlapwingValueError(f"override {item!r}: {part!r} is not a table")
+            raise FlapwingValueError(
+                f"override {item!r}: {'.'.join(parts[: depth + 1])} is not a table")
     node[parts[-1]] = value
 
 
-def _basis(aero_cfg: dict) -> HatBasis:
-    b = aero_cfg.get("basis", {})
-    return HatBasis.uniform(float(b.get("start_deg", -22.5)), float(b.get("stop_deg", 22.5)),
-                            float(b.get("step_deg", 5.625)), str(b.get("end_policy", "clamp")))
+def _basis(cfg) -> HatBasis:
+    b = cfg.aero.basis
+    return HatBasis.uniform(b.start_deg, b.stop_deg, b.step_deg, b.end_policy)
 
 
-def _truth(aero: QuasiSteadyAero, aero_cfg: dict):
+def _wind(cfg, duration: float):
+    """A wind the aero model accepts: a vector, a :class:`SineGust` or :class:`DrydenTurbulence`."""
+    wind = cfg.aero.wind
+    if isinstance(wind, tuple):
+        return wind
+    if isinstance(wind, SteadyWind):
+        return wind.mean
+    if isinstance(wind, SineGustWind):
+        return SineGust(wind.mean, wind.amplitude, wind.frequency, wind.direction, wind.phase)
+    assert isinstance(wind, DrydenWind)
+    return DrydenTurbulence(wind.mean, wind.sigma, wind.length, duration + 1.0, wind.dt,
+                            wind.seed)
+
+
+def _truth(aero: QuasiSteadyAero, cfg):
     """The plant's coefficient model and, when it is a hat expansion, its Ω."""
-    lift = check_choice(str(aero_cfg.get("lift", "thesis")), TRUTHS, "lift truth")
-    drag = check_choice(str(aero_cfg.get("drag", "thesis")), TRUTHS, "drag truth")
+    lift, drag = cfg.aero.lift, cfg.aero.drag
     k = aero.basis.size
+    layout = aero.layout
+    if "thesis" in (lift, drag) and k != len(THESIS_OMEGA_LIFT):
+        raise FlapwingValueError(
+            f"the thesis's true coefficients have {len(THESIS_OMEGA_LIFT)} nodes; aero.basis has "
+            f"{k}: use aero.lift/aero.drag = \"stall\" or \"zero\", or the thesis basis")
+
+    def nodes(kind, thesis):
+        return np.asarray(thesis if kind == "thesis" else np.zeros(k))
+
     if "stall" in (lift, drag):
-        stall = stall_coefficients(**aero_cfg.get("stall", {}))
-        layout = aero.layout
-
-        def pick(kind):
-            if kind == "stall":
-                return stall
-            return BasisCoefficients(layout, layout.from_blocks(
-                THESIS_OMEGA_LIFT if kind == "thesis" else np.zeros(k),
-                THESIS_OMEGA_DRAG if kind == "thesis" else np.zeros(k)))
-
+        s = cfg.aero.stall
+        stall = stall_coefficients(s.cl_alpha, s.alpha_stall_deg, s.cd0, s.cl0)
         if lift == drag:
             return stall, None
-        return CombinedCoefficients(pick(lift), pick(drag)), None
-    node_lift = np.asarray(THESIS_OMEGA_LIFT if lift == "thesis" else np.zeros(k))
-    node_drag = np.asarray(THESIS_OMEGA_DRAG if drag == "thesis" else np.zeros(k))
-    if node_lift.size != k:
-        raise FlapwingValueError(
-            f"the thesis's true coefficients have 9 nodes; this basis has {k}: use lift/drag "
-            "= 'stall' or the thesis basis"
-        )
-    layout = aero.layout
-    omega = layout.from_blocks(node_lift, node_drag)
+        expansion = BasisCoefficients(layout, layout.from_blocks(
+            nodes(lift, THESIS_OMEGA_LIFT), nodes(drag, THESIS_OMEGA_DRAG)))
+        return (CombinedCoefficients(stall, expansion) if lift == "stall"
+                else CombinedCoefficients(expansion, stall)), None
+    omega = layout.from_blocks(nodes(lift, THESIS_OMEGA_LIFT), nodes(drag, THESIS_OMEGA_DRAG))
     return BasisCoefficients(layout, omega), omega
 
 
-def uncertainty_factors(spec, cfg: dict):
+def uncertainty_factors(spec, uncertainty):
     """Per-link scale factors of the plant, drawn uniformly in ``[1 − δ, 1 + δ]`` (seeded).
 
-    ``cfg`` holds relative spreads ``mass``, ``length``, ``com``, ``inertia`` and a ``seed``;
-    ``None`` when every spread is zero (the plant is the nominal model).
+    ``uncertainty`` is the ``[uncertainty]`` table (:class:`~.config.UncertaintyConfig`);
+    ``None`` when it is absent or every spread is zero (the plant is the nominal model).
     """
-    keys = ("mass", "length", "com", "inertia")
-    unknown = set(cfg) - set(keys) - {"seed"}
-    if unknown:
-        raise FlapwingValueError(f"unknown uncertainty keys {sorted(unknown)}; expected "
-                                 f"{list(keys)} and seed")
-    spreads = {k: float(cfg.get(k, 0.0)) for k in keys}
-    for k, d in spreads.items():
-        if not (0.0 <= d < 1.0):
-            raise FlapwingValueError(f"uncertainty.{k} must be in [0, 1), got {d}")
+    if uncertainty is None:
+        return None
+    spreads = {k: getattr(uncertainty, k) for k in ("mass", "length", "com", "inertia")}
     if not any(spreads.values()):
         return None
-    rng = np.random.default_rng(int(cfg.get("seed", 0)))
+    rng = np.random.default_rng(uncertainty.seed)
     names = [link.name for link in spec.links]
     return {k: {n: float(rng.uniform(1.0 - d, 1.0 + d)) for n in names}
             for k, d in spreads.items()}
@@ -174,134 +221,153 @@ def uncertainty_factors(spec, cfg: dict):
 def _estimate_mask(layout: OmegaLayout, kinds) -> np.ndarray:
     mask = np.zeros(layout.size, dtype=bool)
     for kind in kinds:
-        kind = check_choice(str(kind), ("D", "L"), "estimated kind")
         for i in range(layout.n_sections):
             mask[layout.block(i, kind)] = True
     return mask
 
 
-def _trajectory(cfg: dict, model):
-    t = cfg.get("trajectory", {})
-    kind = str(t.get("kind", "thesis_flapping"))
-    omega = float(t["omega"]) if "omega" in t else 2 * math.pi * float(t.get("frequency_hz", 3))
-    if kind == "thesis_flapping":
+def _trajectory(cfg, model):
+    t = cfg.trajectory
+    if isinstance(t, IcarusFlapping):
+        if "theta1" not in model.joint_names:
+            raise FlapwingValueError(f"trajectory.kind = \"icarus_flapping\" needs Icarus's "
+                                     f"joints; {model.name} has {list(model.joint_names)}")
+        return flapping_trajectory(model, math.radians(t.amplitude_deg), t.frequency_hz,
+                                   math.radians(t.twist_deg))
+    omega = t.omega if t.omega is not None else 2 * math.pi * t.frequency_hz
+    if isinstance(t, ThesisFlapping):
         names = list(model.joint_names)
-        flap, lag = (str(t.get("flap_joint", "theta2")), str(t.get("lag_joint", "theta3")))
-        for joint in (flap, lag):
+        for joint in (t.flap_joint, t.lag_joint):
             check_choice(joint, names, f"trajectory joint of {model.name}")
-        flap, lag = names.index(flap), names.index(lag)
-        return thesis_flapping(model.n_joints, math.radians(float(t.get("amplitude_deg", 15.0))),
-                               omega, flap, lag)
-    if kind == "icarus_flapping":
-        return flapping_trajectory(model, math.radians(float(t.get("amplitude_deg", 20.0))),
-                                   float(t.get("frequency_hz", 3.8)),
-                                   math.radians(float(t.get("twist_deg", 0.0))))
-    if kind == "sinusoid":
-        return SinusoidTrajectory(np.radians(t["offsets_deg"]), np.radians(t["amplitudes_deg"]),
-                                  np.radians(t["phases_deg"]), omega)
-    raise FlapwingValueError(f"unknown trajectory kind {kind!r}; expected thesis_flapping or "
-                             "sinusoid")
+        return thesis_flapping(model.n_joints, math.radians(t.amplitude_deg), omega,
+                               names.index(t.flap_joint), names.index(t.lag_joint))
+    for key in ("offsets_deg", "amplitudes_deg", "phases_deg"):
+        if len(getattr(t, key)) != model.n_joints:
+            raise FlapwingValueError(f"trajectory.{key} needs {model.n_joints} entries (the "
+                                     f"joints of {model.name}), got {len(getattr(t, key))}")
+    return SinusoidTrajectory(np.radians(t.offsets_deg), np.radians(t.amplitudes_deg),
+                              np.radians(t.phases_deg), omega)
 
 
-def build_simulation(cfg: dict) -> Simulation:
-    """Plant, controller, trajectory and settings of an experiment configuration."""
-    cfg = copy.deepcopy(cfg)
-    spec = load_spec(cfg.get("prototype", "daedalus"))
-    aero_cfg = cfg.get("aero", {})
-    if "areas" in aero_cfg:
-        spec = spec.with_areas(aero_cfg["areas"])
-    frames = check_choice(str(aero_cfg.get("section_frames", "physical")), SECTION_FRAMES,
-                          "section frames")
-    if frames == "thesis_literal":
+def _controller(cfg, spec, model, aero, truth, omega_true):
+    c = cfg.controller
+    if isinstance(c, ComputedTorqueConfig):
+        known = c.aero_known
+        return ComputedTorque(model, c.G0, c.G1, aero if known else None,
+                              truth if known else None), None
+    if isinstance(c, ApproximateInversionConfig):
+        pred = cfg.predicted
+        factors = {} if pred is None else {k: getattr(pred, k)
+                                           for k in ("mass", "length", "com", "inertia")}
+        predicted = load_prototype(spec.scaled(**factors),
+                                   **({"fixed_base": True} if spec.base == "floating" else {}))
+        return ApproximateInversion(predicted, c.G0, c.G1, k=c.k, Q=c.Q, mode=c.mode,
+                                    epsilon=c.epsilon), None
+    mask = _estimate_mask(aero.layout, c.estimate)
+    if isinstance(c, AdaptiveInversionConfig):
+        cls = FloatingBaseInversion if model.floating else AdaptiveInversion
+        controller = cls(model, aero, c.G0, c.G1, c.gamma, estimated=mask)
+    else:
+        assert isinstance(c, AdaptiveDissipativeConfig)
+        controller = AdaptiveDissipative(model, aero, c.Lambda, c.GD, c.GOmega,
+                                         update=c.update, estimated=mask)
+    if omega_true is None:
+        # No hat truth to start near: the thesis's curves at this basis's nodes.
+        nodes = np.asarray(aero.basis.nodes)
+        thesis = HatBasis.thesis()
+        omega_true_guess = aero.layout.from_blocks(thesis.evaluate(nodes, THESIS_OMEGA_LIFT),
+                                                   thesis.evaluate(nodes, THESIS_OMEGA_DRAG))
+    base = omega_true if omega_true is not None else omega_true_guess
+    return controller, np.where(mask, c.initial_estimate_scale * base, 0.0)
+
+
+def build_simulation(cfg) -> Simulation:
+    """Plant, controller, trajectory and settings of an experiment configuration.
+
+    ``cfg``: an :class:`~.config.ExperimentConfig`, or a table (validated first).
+    """
+    if not isinstance(cfg, ExperimentConfig):
+        cfg = load_experiment(cfg)
+    spec = load_spec(cfg.prototype)
+    prototype_areas = [s.area for s in spec.sections]
+    if cfg.aero.override_areas is not None:
+        spec = spec.with_areas(cfg.aero.override_areas)
+    if cfg.aero.section_frames == "thesis_literal":
         spec = dataclasses.replace(spec, sections=tuple(
             dataclasses.replace(sec, rotation=tuple(map(tuple, THESIS_LITERAL_B.T)))
             for sec in spec.sections))
-    mode = check_choice(str(cfg.get("mode", "mounted" if spec.base == "floating" else "fixed")),
-                        MODES, "mode")
-    if mode in ("free_flight",) and spec.base != "floating":
-        raise FlapwingValueError(f"free flight needs a floating prototype, not {spec.name!r}")
-    model = load_prototype(spec, fixed_base=mode != "free_flight") if spec.base == "floating" \
-        else load_prototype(spec)
-    duration = float(cfg.get("simulation", {}).get("duration", 10.0))
-    wind = wind_from_config(aero_cfg.get("wind"), duration=duration + 1.0)
-    rho = float(aero_cfg.get("rho", 1.2))
-    basis = _basis(aero_cfg)
-    aero = QuasiSteadyAero(model, rho=rho, wind=wind, basis=basis)
+    mode = cfg.mode or ("mounted" if spec.base == "floating" else "fixed")
+    if mode != "fixed" and spec.base != "floating":
+        raise FlapwingValueError(f"mode = {mode!r} needs a floating prototype; {spec.name!r} "
+                                 "has a fixed base")
+    if mode == "fixed" and spec.base == "floating":
+        raise FlapwingValueError(f"{spec.name!r} floats: use mode = \"mounted\" or "
+                                 "\"free_flight\"")
+    floating = mode == "free_flight"
+    if cfg.body is not None and not floating:
+        raise FlapwingValueError("[body] applies to mode = \"free_flight\" only")
+
+    def load(prototype_spec):
+        if spec.base == "floating":
+            return load_prototype(prototype_spec, fixed_base=not floating)
+        return load_prototype(prototype_spec)
+
+    model = load(spec)
+    s = cfg.simulation
+    wind = _wind(cfg, s.duration)
+    basis = _basis(cfg)
+    aero = QuasiSteadyAero(model, rho=cfg.aero.rho, wind=wind, basis=basis)
     # The plant may differ from the model the controller knows (parameter uncertainty).
     plant_model, plant_aero = model, aero
-    factors = uncertainty_factors(spec, cfg.get("uncertainty", {}))
+    factors = uncertainty_factors(spec, cfg.uncertainty)
     if factors is not None:
-        plant_spec = spec.scaled(**factors)
-        plant_model = (load_prototype(plant_spec, fixed_base=not model.floating)
-                       if spec.base == "floating" else load_prototype(plant_spec))
-        plant_aero = QuasiSteadyAero(plant_model, rho=rho, wind=wind, basis=basis)
-    truth, omega_true = _truth(plant_aero, aero_cfg)
-    plant_cfg = cfg.get("plant", {})
-    plant = Plant(plant_model, plant_aero, truth, torque_limit=plant_cfg.get("torque_limit"))
-
-    c = cfg.get("controller", {})
-    law = check_choice(str(c.get("law", "adaptive_dissipative")), LAWS, "control law")
-    omega0 = None
-    if law == "computed_torque":
-        known = bool(c.get("aero_known", True))
-        controller = ComputedTorque(model, c.get("G0", 50.0), c.get("G1", 50.0),
-                                    aero if known else None, truth if known else None)
-    elif law == "approximate_inversion":
-        pred = cfg.get("predicted", {})
-        predicted = load_prototype(spec.scaled(mass=pred.get("mass", 1.0),
-                                               length=pred.get("length", 1.0),
-                                               com=pred.get("com", 1.0),
-                                               inertia=pred.get("inertia", 1.0)),
-                                   **({"fixed_base": True} if spec.base == "floating" else {}))
-        controller = ApproximateInversion(predicted, c.get("G0", 50.0), c.get("G1", 50.0),
-                                          k=float(c.get("k", 0.0)), Q=c.get("Q", 1.0),
-                                          mode=str(c.get("mode", "soft")),
-                                          epsilon=float(c.get("epsilon", 0.05)))
-    else:
-        mask = _estimate_mask(aero.layout, c.get("estimate", ["D", "L"]))
-        if law == "adaptive_inversion":
-            cls = FloatingBaseInversion if model.floating else AdaptiveInversion
-            controller = cls(model, aero, c.get("G0", 50.0), c.get("G1", 50.0),
-                             float(c.get("gamma", 100.0)), estimated=mask)
-        else:
-            controller = AdaptiveDissipative(model, aero, c.get("Lambda", 1.0), c.get("GD", 1.0),
-                                             c.get("GOmega", 50.0),
-                                             update=str(c.get("update", "inverse")),
-                                             estimated=mask)
-        scale = float(c.get("initial_estimate_scale", 0.9))
-        base = omega_true if omega_true is not None else aero.layout.from_blocks(
-            THESIS_OMEGA_LIFT, THESIS_OMEGA_DRAG)
-        omega0 = np.where(mask, scale * base, 0.0)
-
-    s = cfg.get("simulation", {})
-    control_dt = s.get("control_dt")
+        plant_model = load(spec.scaled(**factors))
+        plant_aero = QuasiSteadyAero(plant_model, rho=cfg.aero.rho, wind=wind, basis=basis)
+    truth, omega_true = _truth(plant_aero, cfg)
+    plant = Plant(plant_model, plant_aero, truth, torque_limit=cfg.plant.torque_limit)
+    controller, omega0 = _controller(cfg, spec, model, aero, truth, omega_true)
     settings = SimulationSettings(
-        duration=float(s.get("duration", 10.0)),
-        dt=float(s.get("dt", 1e-3)),
-        integrator=str(s.get("integrator", "ros34pw2")),
-        control_dt=None if control_dt in (None, 0, 0.0) else float(control_dt),
-        log_dt=float(s.get("log_dt", 1e-3)),
-        velocity_bound=float(s.get("velocity_bound", 200.0)),
-        stop_at_joint_limits=bool(s.get("stop_at_joint_limits", True)),
-        backend=str(s.get("backend", "compiled")),
-    )
-    q0 = np.radians(s["q0_deg"]) if "q0_deg" in s else None
+        duration=s.duration, dt=s.dt, integrator=s.integrator, control_dt=s.control_dt,
+        log_dt=s.log_dt, velocity_bound=s.velocity_bound,
+        stop_at_joint_limits=s.stop_at_joint_limits, backend=s.backend)
+    q0 = None
+    if s.q0_deg is not None:
+        if len(s.q0_deg) != model.n_joints:
+            raise FlapwingValueError(f"simulation.q0_deg needs {model.n_joints} angles (the "
+                                     f"joints of {model.name}), got {len(s.q0_deg)}")
+        q0 = np.radians(s.q0_deg)
     v0 = None
     if spec.base == "floating":
         joints = model.home()[-model.n_joints:] if q0 is None else q0
-        if model.floating:
-            body = cfg.get("body", {})
-            q0 = np.concatenate([body_pose(math.radians(float(body.get("pitch_deg", 0.0))),
-                                           body.get("position", (0.0, 0.0, 0.0))), joints])
-            v0 = np.concatenate([np.asarray(body.get("velocity", (0.0,) * 6), dtype=float),
-                                 np.zeros(model.n_joints)])
+        if floating:
+            body = cfg.body
+            pitch = 0.0 if body is None else body.pitch_deg
+            position = (0.0, 0.0, 0.0) if body is None else body.position
+            velocity = (0.0,) * 6 if body is None else body.velocity
+            q0 = np.concatenate([body_pose(math.radians(pitch), position), joints])
+            v0 = np.concatenate([np.asarray(velocity, dtype=float), np.zeros(model.n_joints)])
         else:
             q0 = joints
-    noise = cfg.get("noise", {})
+    _check_initial_pose(model, q0)
+    noise = cfg.noise
     sim = Simulation(plant, controller, _trajectory(cfg, model), settings, q0=q0, v0=v0,
                      omega0=omega0, omega_true=omega_true,
-                     noise=None if not noise else (float(noise.get("q_std", 0.0)),
-                                                   float(noise.get("v_std", 0.0)),
-                                                   int(noise.get("seed", 0))))
-    sim.experiment = cfg
+                     noise=None if noise is None else (noise.q_std, noise.v_std, noise.seed))
+    sim.experiment = as_dict(cfg)
+    sim.area_override = None if cfg.aero.override_areas is None else {
+        "prototype": prototype_areas, "used": [sec.area for sec in spec.sections]}
     return sim
+
+
+def _check_initial_pose(model, q0) -> None:
+    """An initial pose outside the joint limits is bad input, not a divergence."""
+    q = model.neutral() if q0 is None else np.asarray(q0, dtype=float)
+    joints = q[-model.n_joints:]
+    outside = (joints < model.lower_limits - 1e-9) | (joints > model.upper_limits + 1e-9)
+    if outside.any():
+        j = int(np.flatnonzero(outside)[0])
+        raise FlapwingValueError(
+            f"the initial pose puts joint {model.joint_names[j]} at "
+            f"{math.degrees(joints[j]):.4g} deg, outside its limits "
+            f"[{math.degrees(model.lower_limits[j]):.4g}, "
+            f"{math.degrees(model.upper_limits[j]):.4g}] deg (simulation.q0_deg)")

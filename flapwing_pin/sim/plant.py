@@ -56,7 +56,7 @@ class Plant:
             self.torque_limit = limit.copy()
 
     def terms(self, t: float, q: np.ndarray, v: np.ndarray) -> ModelTerms:
-        """``M``, ``h`` and the section state at ``(t, q, q̇)`` (no input checks: hot path)."""
+        """``M``, ``h`` and the section state at ``(t, q, q̇)``, no input checks (hot path)."""
         mass, bias = self.model.dynamics_terms(q, v)
         state = None if self.aero is None else self.aero.kinematics(q, v, t, check=False)
         return ModelTerms(mass, bias, state)

@@ -70,6 +70,34 @@ class SimulationResult:
         """Simulated time covered [s]."""
         return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
 
+    def layout(self):
+        """The controller's Ω layout (adaptive laws whose sections are the plant's), or None."""
+        from ..aero.basis import HatBasis
+        from ..aero.coefficients import OmegaLayout
+
+        aero = (self.config.get("plant") or {}).get("aero")
+        if "omega_hat" not in self.series or aero is None or "basis" not in aero:
+            return None
+        basis = HatBasis(tuple(np.radians(aero["basis"]["nodes_deg"])),
+                         aero["basis"]["end_policy"])
+        layout = OmegaLayout(tuple(aero["sections"]), basis)
+        return layout if layout.size == self.series["omega_hat"].shape[1] else None
+
+    def metrics(self) -> dict:
+        """The run's metrics (docs/simulation.md §7), as ``flapwing run`` writes them."""
+        from .metrics import compute_metrics
+
+        return compute_metrics(self, self.layout())
+
+    def plot(self, folder) -> list:
+        """Write the run's figures into ``folder``; returns their paths."""
+        from ..plots import plot_result
+
+        folder = check_writable_folder(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        return plot_result(self, folder, section_names=self.config.get("section_names") or None,
+                           layout=self.layout())
+
     def save(self, folder) -> Path:
         """Write ``result.npz`` and ``result.json`` into ``folder`` atomically."""
         folder = Path(folder)
@@ -104,6 +132,26 @@ class SimulationResult:
         return cls(series=series, config=meta["config"], status=meta["status"],
                    message=meta.get("message", ""), wall_time_s=meta.get("wall_time_s", 0.0),
                    info=meta.get("info", {}))
+
+
+def check_writable_folder(folder) -> Path:
+    """``folder`` as a path a result can be written to, or a :class:`FlapwingValueError`.
+
+    The folder itself may not exist yet; its nearest existing ancestor must be a writable
+    folder (checked before any simulation work, so a run never ends unable to save).
+    """
+    folder = Path(folder)
+    probe = folder
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        raise FlapwingValueError(f"cannot write results to {folder}: {probe} is a file, "
+                                 "not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise FlapwingValueError(f"cannot write results to {folder}: {probe} is not writable")
+    return folder
 
 
 def _json_default(obj):

@@ -146,7 +146,8 @@ class Simulation:
         self.shares_terms = controller.model is model and law_aero in (None, plant.aero)
         self._held = None
         self._step = 0
-        self.experiment = None
+        self.experiment = None  # the experiment configuration this loop was built from
+        self.area_override = None  # {"prototype": [...], "used": [...]} section areas [m²]
         self.noise = None
         if noise is not None:
             q_std, v_std, seed = noise
@@ -373,20 +374,26 @@ class Simulation:
         plant = self.plant
         aero = plant.aero
         return {
-            "experiment": getattr(self, "experiment", None),
+            "experiment": self.experiment,
             "prototype": plant.model.name,
             "joint_names": list(plant.model.joint_names),
             "section_names": [] if aero is None else [s.name for s in aero.sections],
+            "area_override": self.area_override,
             "settings": asdict(self.settings),
             "controller": self.controller.settings(),
             "trajectory": self.trajectory.settings(),
             "plant": {
+                "model": plant.model.describe(),
                 "aero": None if aero is None else {
                     "sections": [s.name for s in aero.sections],
+                    "section_frames": [{"link": s.link, "ac": list(s.ac),
+                                        "rotation": [list(row) for row in s.rotation]}
+                                       for s in aero.sections],
                     "areas": aero.areas.tolist(),
                     "rho": aero.rho,
-                    "wind": repr(aero.wind),
-                    "coefficients": type(plant.coefficients).__name__,
+                    "wind": aero.wind.describe(),
+                    "basis": aero.basis.describe(),
+                    "coefficients": plant.coefficients.describe(),
                 },
                 "torque_limit": None if plant.torque_limit is None else plant.torque_limit.tolist(),
             },

@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import logging
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..aero.quasi_steady import QuasiSteadyAero
+from ..aero.quasi_steady import AIR_DENSITY, QuasiSteadyAero
 from ..errors import FlapwingTypeError, FlapwingValueError, ModelFileError
 from ..model import load_prototype
 from ..sim.experiment import build_simulation
@@ -95,14 +94,14 @@ def _interpolate(t: np.ndarray, values: np.ndarray, times: np.ndarray) -> np.nda
     return (1.0 - w) * values[idx] + w * values[idx + 1]
 
 
-def _constant_wind(text) -> list | None:
-    """Parse the vector of a logged ``repr(Wind)`` such as ``"Wind([0.0, -5.0, 0.0])"``."""
-    match = re.fullmatch(r"Wind\(\[([^\]]*)\]\)", str(text).strip())
-    if match is None:
+def _constant_wind(description) -> list | None:
+    """The vector of a logged steady wind (``Wind.describe()``), or None for any other wind."""
+    if not isinstance(description, dict) or description.get("kind") != "steady":
         return None
+    mean = description.get("mean")
     try:
-        values = [float(x) for x in match.group(1).split(",")]
-    except ValueError:
+        values = [float(x) for x in mean]
+    except (TypeError, ValueError):
         return None
     return values if len(values) == 3 else None
 
@@ -159,7 +158,8 @@ class ResultReplay:
             aero = None
             wind = _constant_wind(plant_aero.get("wind")) if plant_aero else None
             if plant_aero and wind is not None:
-                aero = QuasiSteadyAero(model, rho=float(plant_aero.get("rho", 1.2)), wind=wind)
+                aero = QuasiSteadyAero(model, rho=float(plant_aero.get("rho", AIR_DENSITY)),
+                                       wind=wind)
             elif plant_aero:
                 log.warning("the result logs a wind %r that is not a constant vector: lift and "
                             "drag arrows are not drawn", plant_aero.get("wind"))

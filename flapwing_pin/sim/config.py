@@ -1,0 +1,373 @@
+"""The schema of an experiment file: every key, its type, unit, default and meaning.
+
+An experiment is an :class:`ExperimentConfig`: top-level keys and the tables ``[simulation]``,
+``[trajectory]``, ``[aero]`` (with ``[aero.wind]``, ``[aero.basis]``, ``[aero.stall]``),
+``[controller]`` and the optional ``[predicted]``, ``[plant]``, ``[body]``, ``[noise]``,
+``[uncertainty]``. A table with a ``kind`` (trajectory, wind) or a ``law`` (controller) has the
+keys of that kind only. This module is the one source of the defaults; docs/configuration.md is
+generated from it (``scripts/make_schema_doc.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from types import SimpleNamespace
+from typing import Annotated, Literal
+
+from pydantic import Discriminator, Tag, model_validator
+from pydantic.dataclasses import dataclass
+
+from ..aero.basis import END_POLICIES, THESIS_NODES_DEG
+from ..aero.coefficients import StallCoefficients
+from ..aero.quasi_steady import AIR_DENSITY, THESIS_WIND
+from ..aero.wind import DrydenTurbulence, SineGust
+from ..schema import STRICT, Flag, Integer, Number, Positive, Text, Vector3, setting, validate
+from .integrators import INTEGRATORS
+from .simulator import BACKENDS, SimulationSettings
+
+
+def _defaults(cls) -> SimpleNamespace:
+    """The field defaults of a dataclass, without building one."""
+    return SimpleNamespace(**{f.name: f.default for f in dataclasses.fields(cls)})
+
+
+# The one source of each default: the classes the configuration builds.
+_SIM, _SINE, _DRYDEN, _STALL = (_defaults(c) for c in (SimulationSettings, SineGust,
+                                                       DrydenTurbulence, StallCoefficients))
+
+# Above these the log (and measurement noise) would not fit in memory.
+MAX_LOG_SAMPLES = 5_000_000
+MAX_STEPS = 1_000_000_000
+
+Gain = Number | tuple[Number, ...] | tuple[tuple[Number, ...], ...]
+Factor = Positive | dict[str, Positive]
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
+@dataclass(config=STRICT)
+class SimulationConfig:
+    """Time stepping, logging, divergence checks and the backend (docs/simulation.md §3-§4)."""
+
+    duration: Positive = setting(_SIM.duration, "simulated time", "s")
+    dt: Positive = setting(_SIM.dt, "integration step", "s")
+    integrator: Literal[tuple(INTEGRATORS)] = setting(_SIM.integrator,
+                                                      "fixed-step scheme")
+    control_dt: Positive | None = setting(
+        None, "controller period with a zero-order hold; not set: the law runs at every stage",
+        "s")
+    log_dt: Positive = setting(_SIM.log_dt, "logging period, rounded to a whole number of "
+                               "steps", "s")
+    velocity_bound: Positive = setting(_SIM.velocity_bound,
+                                       "|q̇| above this counts as divergence", "rad/s")
+    stop_at_joint_limits: Flag = setting(_SIM.stop_at_joint_limits,
+                                         "leaving a joint's limits counts as divergence")
+    backend: Literal[BACKENDS] = setting(_SIM.backend, "who runs the loop")
+    q0_deg: tuple[Number, ...] | None = setting(
+        None, "initial joint angles; not set: zero (fixed base) or the home pose (Icarus)", "deg")
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.dt > self.duration:
+            raise ValueError(f"dt = {self.dt} s is longer than duration = {self.duration} s")
+        if self.log_dt > self.duration:
+            raise ValueError(f"log_dt = {self.log_dt} s is longer than duration = "
+                             f"{self.duration} s: the run would log one sample")
+        if self.control_dt is not None and self.control_dt < self.dt:
+            raise ValueError(f"control_dt = {self.control_dt} s is shorter than dt = {self.dt} s")
+        steps = self.duration / self.dt
+        samples = steps / max(1, round(self.log_dt / self.dt))
+        if steps > MAX_STEPS:
+            raise ValueError(f"duration / dt = {steps:.3g} steps exceeds {MAX_STEPS:.0e}")
+        if samples > MAX_LOG_SAMPLES:
+            raise ValueError(f"duration / log_dt = {samples:.3g} logged samples exceeds "
+                             f"{MAX_LOG_SAMPLES:.0e}: raise log_dt")
+        return self
+
+
+@dataclass(config=STRICT)
+class ThesisFlapping:
+    """The thesis's flapping law: ``θ_flap = A sin ωt``, ``θ_lag = −A sin(ωt + π/2) − A``."""
+
+    kind: Literal["thesis_flapping"] = setting("thesis_flapping", "reference trajectory")
+    amplitude_deg: Number = setting(15.0, "amplitude A", "deg")
+    frequency_hz: Number = setting(3.0, "ω = 2π · frequency (ruling: '3 Hz' is 2π·3 rad/s)", "Hz",
+                                   ge=0.0)
+    omega: Number | None = setting(None, "ω directly; overrides frequency_hz when set", "rad/s",
+                                   ge=0.0)
+    flap_joint: Text = setting("theta2", "the joint that flaps")
+    lag_joint: Text = setting("theta3", "the joint that lags by a quarter period")
+
+
+@dataclass(config=STRICT)
+class IcarusFlapping:
+    """Icarus's stroke: ``θ1 = A sin(2π f t)`` about the spread home pose."""
+
+    kind: Literal["icarus_flapping"] = setting("icarus_flapping", "reference trajectory")
+    amplitude_deg: Number = setting(20.0, "stroke amplitude", "deg")
+    frequency_hz: Number = setting(3.8, "stroke frequency", "Hz", gt=0.0)
+    twist_deg: Number = setting(0.0, "offset of both hand wings' twist joints", "deg")
+
+
+@dataclass(config=STRICT)
+class Sinusoid:
+    """``q_d,i = o_i + A_i sin(ωt + φ_i)`` for every joint."""
+
+    kind: Literal["sinusoid"] = setting("sinusoid", "reference trajectory")
+    offsets_deg: tuple[Number, ...] = setting(doc="offsets o_i", unit="deg")
+    amplitudes_deg: tuple[Number, ...] = setting(doc="amplitudes A_i", unit="deg")
+    phases_deg: tuple[Number, ...] = setting(doc="phases φ_i", unit="deg")
+    frequency_hz: Number = setting(3.0, "ω = 2π · frequency", "Hz", ge=0.0)
+    omega: Number | None = setting(None, "ω directly; overrides frequency_hz when set", "rad/s",
+                                   ge=0.0)
+
+
+def _tag(default: str, key: str = "kind"):
+    def pick(value):
+        if isinstance(value, dict):
+            return value.get(key, default)
+        return getattr(value, key, default)
+
+    return Discriminator(pick)
+
+
+Trajectory = Annotated[
+    Annotated[ThesisFlapping, Tag("thesis_flapping")]
+    | Annotated[IcarusFlapping, Tag("icarus_flapping")]
+    | Annotated[Sinusoid, Tag("sinusoid")],
+    _tag("thesis_flapping")]
+
+
+@dataclass(config=STRICT)
+class SteadyWind:
+    """A constant wind."""
+
+    kind: Literal["steady"] = setting("steady", "wind model")
+    mean: Vector3 = setting(THESIS_WIND, "wind velocity, world axes", "m/s")
+
+
+@dataclass(config=STRICT)
+class SineGustWind:
+    """``v_w(t) = mean + amplitude · sin(2π f t + phase) · direction``."""
+
+    kind: Literal["sine"] = setting("sine", "wind model")
+    mean: Vector3 = setting(_SINE.mean, "mean wind, world axes", "m/s")
+    amplitude: Number = setting(_SINE.amplitude, "gust amplitude", "m/s")
+    frequency: Number = setting(_SINE.frequency, "gust frequency", "Hz", ge=0.0)
+    direction: Vector3 = setting(_SINE.direction, "gust direction (normalised)")
+    phase: Number = setting(_SINE.phase, "gust phase", "rad")
+
+
+@dataclass(config=STRICT)
+class DrydenWind:
+    """Dryden turbulence (MIL-F-8785C forming filters) on a mean wind, seeded."""
+
+    kind: Literal["dryden"] = setting("dryden", "wind model")
+    mean: Vector3 = setting(_DRYDEN.mean, "mean wind, world axes", "m/s")
+    sigma: tuple[Number, Number, Number] = setting(_DRYDEN.sigma,
+                                                   "intensities (along, across, up)", "m/s")
+    length: tuple[Positive, Positive, Positive] = setting(_DRYDEN.length, "scale lengths", "m")
+    dt: Positive = setting(_DRYDEN.dt, "sampling step of the generated series", "s")
+    seed: Integer = setting(_DRYDEN.seed, "random seed")
+
+
+WindTable = Annotated[
+    Annotated[SteadyWind, Tag("steady")] | Annotated[SineGustWind, Tag("sine")]
+    | Annotated[DrydenWind, Tag("dryden")],
+    _tag("steady")]
+
+
+@dataclass(config=STRICT)
+class BasisConfig:
+    """The hat basis of the plant's truth and of the controller's regressor (docs/aero.md)."""
+
+    start_deg: Number = setting(THESIS_NODES_DEG[0], "first node", "deg")
+    stop_deg: Number = setting(THESIS_NODES_DEG[1], "last node", "deg")
+    step_deg: Positive = setting(THESIS_NODES_DEG[2], "node spacing", "deg")
+    end_policy: Literal[END_POLICIES] = setting("clamp", "the basis outside its nodes")
+
+
+@dataclass(config=STRICT)
+class StallConfig:
+    """Parameters of the stall truth (``aero.lift`` / ``aero.drag = "stall"``)."""
+
+    cl_alpha: Number = setting(_STALL.cl_alpha, "lift slope of the attached flow", "1/rad")
+    alpha_stall_deg: Positive = setting(round(math.degrees(_STALL.alpha_stall), 9),
+                                       "stall angle", "deg")
+    cd0: Number = setting(_STALL.cd0, "zero-lift drag coefficient")
+    cl0: Number = setting(_STALL.cl0, "lift coefficient at α = 0")
+
+
+@dataclass(config=STRICT)
+class AeroConfig:
+    """The plant's aerodynamics and the controller's regressor (docs/aero.md)."""
+
+    override_areas: tuple[Number, ...] | dict[str, Number] | None = setting(
+        None, "section areas replacing the prototype's (in section order, or by name); "
+              "the override is recorded in result.json and the run summary", "m²")
+    wind: Vector3 | WindTable = setting(THESIS_WIND,
+                                        "a constant wind vector, or a wind table", "m/s")
+    rho: Positive = setting(AIR_DENSITY, "air density", "kg/m³")
+    lift: Literal["thesis", "zero", "stall"] = setting("thesis", "true lift coefficients")
+    drag: Literal["thesis", "zero", "stall"] = setting("thesis", "true drag coefficients")
+    basis: BasisConfig = setting(default_factory=BasisConfig, doc="hat basis")
+    stall: StallConfig = setting(default_factory=StallConfig, doc="stall model")
+    section_frames: Literal["physical", "thesis_literal"] = setting(
+        "physical", "section frames: the ruling, or the thesis's printed rotation")
+
+    @model_validator(mode="after")
+    def _areas(self):
+        areas = self.override_areas
+        values = areas.values() if isinstance(areas, dict) else (areas or ())
+        bad = [a for a in values if not a >= 0.0]
+        if bad:
+            raise ValueError(f"override_areas must be >= 0 m², got {bad[0]}")
+        return self
+
+
+@dataclass(config=STRICT)
+class ComputedTorqueConfig:
+    """Computed torque (docs/controllers.md C1)."""
+
+    law: Literal["computed_torque"] = setting("computed_torque", "control law")
+    G0: Gain = setting(50.0, "stiffness gain (number, diagonal or matrix)", "1/s²")
+    G1: Gain = setting(50.0, "damping gain", "1/s")
+    aero_known: Flag = setting(True, "cancel the true aerodynamic force")
+
+
+@dataclass(config=STRICT)
+class ApproximateInversionConfig:
+    """Approximate dynamic inversion with switching (C2)."""
+
+    law: Literal["approximate_inversion"] = setting("approximate_inversion", "control law")
+    G0: Gain = setting(50.0, "stiffness gain", "1/s²")
+    G1: Gain = setting(50.0, "damping gain", "1/s")
+    k: Number = setting(0.0, "switching gain, a bound of the discrepancy ‖d‖", "rad/s²", ge=0.0)
+    Q: Gain = setting(1.0, "weight of AᵀP + PA = −Q (2n × 2n)")
+    mode: Literal["hard", "soft", "none"] = setting("soft", "switching")
+    epsilon: Positive = setting(0.05, "boundary layer of soft switching")
+
+
+@dataclass(config=STRICT)
+class AdaptiveInversionConfig:
+    """Adaptive dynamic inversion (C3; floating-base form I3 in free flight)."""
+
+    law: Literal["adaptive_inversion"] = setting("adaptive_inversion", "control law")
+    G0: Gain = setting(50.0, "stiffness gain", "1/s²")
+    G1: Gain = setting(50.0, "damping gain", "1/s")
+    gamma: Positive = setting(100.0, "learning gain γ (the update scales as 1/γ)")
+    estimate: tuple[Literal["D", "L"], ...] = setting(("D", "L"), "estimated kinds of Ω")
+    initial_estimate_scale: Number = setting(0.9, "Ω̂(0) = scale · Ω on estimated entries")
+
+
+@dataclass(config=STRICT)
+class AdaptiveDissipativeConfig:
+    """Adaptive dissipative control (C4)."""
+
+    law: Literal["adaptive_dissipative"] = setting("adaptive_dissipative", "control law")
+    Lambda: Gain = setting(1.0, "Λ of σ = q̃̇ + Λ q̃", "1/s")
+    GD: Gain = setting(1.0, "dissipation gain G_D", "N m s/rad")
+    GOmega: Gain = setting(50.0, "adaptation weight G_Ω")
+    update: Literal["inverse", "thesis_table"] = setting(
+        "inverse", "dΩ̂/dt = G_Ω⁻¹ Yᵀσ (derivation) or G_Ω Yᵀσ (the thesis's Table 3.1)")
+    estimate: tuple[Literal["D", "L"], ...] = setting(("D", "L"), "estimated kinds of Ω")
+    initial_estimate_scale: Number = setting(0.9, "Ω̂(0) = scale · Ω on estimated entries")
+
+
+Controller = Annotated[
+    Annotated[ComputedTorqueConfig, Tag("computed_torque")]
+    | Annotated[ApproximateInversionConfig, Tag("approximate_inversion")]
+    | Annotated[AdaptiveInversionConfig, Tag("adaptive_inversion")]
+    | Annotated[AdaptiveDissipativeConfig, Tag("adaptive_dissipative")],
+    _tag("adaptive_dissipative", "law")]
+
+
+@dataclass(config=STRICT)
+class PredictedConfig:
+    """The model approximate inversion believes: factors of every link (or of named links)."""
+
+    mass: Factor = setting(1.0, "mass (and inertia) factor")
+    length: Factor = setting(1.0, "length factor (d, a, COM; inertia by its square)")
+    com: Factor = setting(1.0, "further COM factor")
+    inertia: Factor = setting(1.0, "further inertia factor")
+
+
+@dataclass(config=STRICT)
+class PlantConfig:
+    """The plant's actuators."""
+
+    torque_limit: Positive | tuple[Positive, ...] | None = setting(
+        None, "saturation of the applied torques (one or per joint); not set: none", "N m")
+
+
+@dataclass(config=STRICT)
+class BodyConfig:
+    """Initial state of a free-flying body."""
+
+    pitch_deg: Number = setting(0.0, "initial pitch, nose up", "deg")
+    position: Vector3 = setting((0.0, 0.0, 0.0), "initial position, world axes", "m")
+    velocity: tuple[Number, Number, Number, Number, Number, Number] = setting(
+        (0.0,) * 6, "initial twist (linear, angular) in body axes", "m/s, rad/s")
+
+
+@dataclass(config=STRICT)
+class NoiseConfig:
+    """Gaussian noise on the joint positions and velocities the controller measures."""
+
+    q_std: Number = setting(0.0, "position noise", "rad", ge=0.0)
+    v_std: Number = setting(0.0, "velocity noise", "rad/s", ge=0.0)
+    seed: Integer = setting(0, "random seed")
+
+
+@dataclass(config=STRICT)
+class UncertaintyConfig:
+    """Relative spreads of the plant's link parameters (uniform in [1 − δ, 1 + δ], seeded)."""
+
+    mass: Number = setting(0.0, "mass spread", ge=0.0, lt=1.0)
+    length: Number = setting(0.0, "length spread", ge=0.0, lt=1.0)
+    com: Number = setting(0.0, "COM spread", ge=0.0, lt=1.0)
+    inertia: Number = setting(0.0, "inertia spread", ge=0.0, lt=1.0)
+    seed: Integer = setting(0, "random seed")
+
+
+@dataclass(config=STRICT)
+class ExperimentConfig:
+    """A whole run: prototype, time stepping, reference, aerodynamics, controller."""
+
+    name: Text = setting("experiment", "the run's name (its output folder)", pattern=NAME_PATTERN)
+    title: Text = setting("", "a one-line title")
+    thesis: Text = setting("", "where in the thesis")
+    prototype: Text = setting(doc="daedalus, larus, icarus, or a .toml path (relative to the "
+                                  "experiment file)")
+    mode: Literal["fixed", "mounted", "free_flight"] | None = setting(
+        None, "fixed, mounted (a floating prototype in a wind tunnel) or free_flight; "
+              "not set: fixed, or mounted for a floating prototype")
+    simulation: SimulationConfig = setting(default_factory=SimulationConfig,
+                                           doc="time stepping, logging, backend")
+    trajectory: Trajectory = setting(default_factory=ThesisFlapping,
+                                     doc="the reference; its kind selects its keys")
+    aero: AeroConfig = setting(default_factory=AeroConfig, doc="aerodynamics")
+    controller: Controller = setting(default_factory=AdaptiveDissipativeConfig,
+                                     doc="the control law; its law selects its keys")
+    predicted: PredictedConfig | None = setting(
+        None, "approximate inversion's predicted model; not set: the plant's")
+    plant: PlantConfig = setting(default_factory=PlantConfig, doc="actuators")
+    body: BodyConfig | None = setting(None, "initial body state (free flight); not set: at rest")
+    noise: NoiseConfig | None = setting(None, "measurement noise; not set: none")
+    uncertainty: UncertaintyConfig | None = setting(
+        None, "plant parameter uncertainty; not set: none")
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.predicted is not None and self.controller.law != "approximate_inversion":
+            raise ValueError(f"[predicted] applies to approximate_inversion only, not to "
+                             f"{self.controller.law}")
+        if self.body is not None and self.mode != "free_flight":
+            raise ValueError("[body] applies to mode = \"free_flight\" only")
+        return self
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "experiment") -> ExperimentConfig:
+        """A validated configuration from parsed TOML (a :class:`FlapwingValueError` if not)."""
+        return validate(cls, data, where)
+
