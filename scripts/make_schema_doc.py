@@ -87,6 +87,7 @@ def render() -> str:
 
 
 def main(argv=None) -> int:
+    """Write (or check) the page."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true",
                         help="exit 1 if the page differs from the schema instead of writing it")
