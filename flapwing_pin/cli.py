@@ -154,7 +154,7 @@ def cmd_run(args) -> int:
     from .runner import run_experiment
     from .schema import to_toml
     from .sim.experiment import build_simulation, load_experiment
-    from .sim.result import check_writable_folder
+    from .sim.store import check_writable_folder
 
     cfg = load_experiment(args.experiment, _overrides(args))
     out = Path(args.out) if args.out else Path("out") / cfg.name
@@ -164,11 +164,7 @@ def cmd_run(args) -> int:
         print(to_toml(cfg), end="")
         print(f"# dry run: {cfg.name} is valid; nothing was simulated or written")
         return 0
-    run = run_experiment(cfg, out_dir=out, progress=not args.quiet)
-    if args.html:
-        from .viewer import export_html
-
-        export_html(run.result, run.folder / "animation.html")
+    run = run_experiment(cfg, out_dir=out, progress=not args.quiet, html=args.html)
     print(_summary_table([(run.name, run.metrics)]))
     override = run.result.config.get("area_override")
     if override is not None:
@@ -180,10 +176,15 @@ def cmd_run(args) -> int:
               f"{backend['fallback']}")
     print(f"wrote {run.folder}/ (result.npz, result.json, metrics.json, "
           f"{len(run.figures)} figures)")
-    if run.result.status != "ok":
-        print(f"error: {run.result.message}", file=sys.stderr)
-        return EXIT_DIVERGED
-    return 0
+    return _exit_status(run.result)
+
+
+def _exit_status(result) -> int:
+    """0 for a finished run, 130 for an interrupted one, 1 otherwise (the message on stderr)."""
+    if result.status == "ok":
+        return 0
+    print(f"error: {result.message}", file=sys.stderr)
+    return EXIT_INTERRUPTED if result.status == "interrupted" else EXIT_DIVERGED
 
 
 def cmd_report(args) -> int:
@@ -201,7 +202,7 @@ def cmd_sweep(args) -> int:
     cfg = load_sweep(args.file)
     out = Path(args.out) if args.out else Path("out") / f"sweep_{cfg['name']}"
     rows = run_sweep(cfg, out, workers=args.workers, scheduler=args.scheduler,
-                     progress=not args.quiet)
+                     progress=not args.quiet, retry_failed=args.retry_failed)
     plots = summary_plots(rows, swept_keys(cfg), out)
     counts = {}
     for r in rows:
@@ -217,18 +218,12 @@ def cmd_demo(args) -> int:
 
     out = Path(args.out)
     overrides = [] if args.duration is None else [f"simulation.duration={args.duration}"]
-    run = run_experiment("e3", overrides, out_dir=out / "e3")  # checks out/e3 first
+    run = run_experiment("e3", overrides, out_dir=out / "e3", html=True)
     print(_summary_table([(run.name, run.metrics)]))
-    try:
-        from .viewer import export_html
-    except ImportError:
-        export_html = None
-    if export_html is not None:
-        path = export_html(run.result, out / "e3" / "animation.html")
-        print(f"animation: {path} (open it in a browser)")
+    print(f"animation: {run.folder / 'animation.html'} (open it in a browser)")
     print(f"wrote {run.folder}/: result.npz, result.json, metrics.json and "
           f"{len(run.figures)} figures")
-    return 0 if run.result.status == "ok" else EXIT_DIVERGED
+    return _exit_status(run.result)
 
 
 def cmd_view(args) -> int:
@@ -320,6 +315,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2,
                    help="local Dask worker processes; 0 runs a plain loop (default: %(default)s)")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="when resuming, run again the cases that failed")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 

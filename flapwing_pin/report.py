@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import logging
 import math
 import shutil
 from pathlib import Path
@@ -17,7 +18,12 @@ import numpy as np
 
 from .errors import ModelFileError
 from .runner import ExperimentRun, run_experiment
-from .sim.result import SimulationResult, atomic_write_text, run_info
+from .schema import as_dict
+from .sim.experiment import load_experiment
+from .sim.result import SimulationResult, run_info
+from .sim.store import atomic_write_text, json_text
+
+log = logging.getLogger(__name__)
 
 REL_TOL = 0.15  # numbers within 15 % count as agreeing (the thesis gives no uncertainty)
 
@@ -190,13 +196,19 @@ FIGURES = (("e1", "lift_vs_estimate", "E1: lift and estimated lift on body 2 (th
 
 
 def _run_or_reuse(name, overrides, folder: Path, reuse: bool) -> ExperimentRun:
+    """A run from ``folder`` when ``reuse`` and its configuration is the one asked for."""
     if reuse and (folder / "metrics.json").is_file():
         try:
             result = SimulationResult.load(folder)
             metrics = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
-            return ExperimentRun(name, folder, result, metrics, sorted(folder.glob("*.png")))
-        except (ModelFileError, json.JSONDecodeError):
-            pass
+        except (ModelFileError, json.JSONDecodeError) as err:
+            log.warning("not reusing %s: %s", folder, err)
+        else:
+            wanted = as_dict(load_experiment(name, overrides))
+            if result.config.get("experiment") == json.loads(json_text(wanted)):
+                return ExperimentRun(name, folder, result, metrics,
+                                     sorted(folder.glob("*.png")))
+            log.warning("not reusing %s: it was run with other settings", folder)
     return run_experiment(name, overrides, out_dir=folder)
 
 

@@ -11,7 +11,8 @@ from pathlib import Path
 from .sim.experiment import build_simulation, load_experiment
 from .sim.flight import flight_metrics
 from .sim.metrics import compute_metrics, write_metrics
-from .sim.result import SimulationResult, check_writable_folder
+from .sim.result import SimulationResult
+from .sim.store import ResultFolder, check_writable_folder
 
 log = logging.getLogger(__name__)
 
@@ -48,11 +49,13 @@ class ProgressBar:
 
 
 def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
-                   figures=True) -> ExperimentRun:
-    """Simulate an experiment and write ``result.npz/json``, ``metrics.json`` and figures.
+                   figures=True, html=False) -> ExperimentRun:
+    """Simulate an experiment and write its folder: result, metrics, figures (and animation).
 
-    ``out_dir`` defaults to ``out/<name>``. A diverged run is saved too (status
-    ``diverged``, partial series).
+    ``out_dir`` defaults to ``out/<name>``. The folder is written whole or not at all
+    (:mod:`.sim.store`): an earlier result there is replaced in one step, together with its
+    figures; a folder holding anything else is refused before the run. A run that diverges or
+    fails is saved too (its status and message, the series up to the fault, its figures).
     """
     cfg = load_experiment(name_or_path, overrides)
     name = cfg.name
@@ -69,14 +72,20 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
     if sim.model.spec is not None and sim.model.spec.base == "floating" and result.t.size > 1:
         extra_metrics, extra_series = flight_metrics(sim, result)
         result.series.update(extra_series)
-    result.save(folder)
     metrics = compute_metrics(result, layout)
     metrics.update(extra_metrics)
-    write_metrics(metrics, folder)
-    paths = []
-    if figures and result.t.size > 1:
-        from .plots import plot_result  # matplotlib: imported when figures are drawn
+    with ResultFolder(folder) as out:
+        write_metrics(metrics, out.path)
+        paths = []
+        if figures and result.t.size > 1:
+            from .plots import plot_result  # matplotlib: imported when figures are drawn
 
-        names = [s.name for s in sim.plant.aero.sections] if sim.plant.aero else None
-        paths = plot_result(result, folder, section_names=names, layout=layout)
-    return ExperimentRun(name, folder, result, metrics, paths)
+            names = [s.name for s in sim.plant.aero.sections] if sim.plant.aero else None
+            paths = plot_result(result, out.path, section_names=names, layout=layout)
+        if html and result.t.size > 1:
+            from .viewer import export_html
+
+            export_html(result, out.file("animation.html"))
+        result.write(out)
+    return ExperimentRun(name, folder, result, metrics,
+                         [folder / Path(p).name for p in paths])

@@ -41,6 +41,8 @@ Flag = StrictBool
 Text = StrictStr
 Vector3 = tuple[Number, Number, Number]
 Positive = Annotated[StrictFloat, Field(gt=0.0)]
+# Names that become folder names and page titles: no separators, no markup.
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
 
 def setting(default=dataclasses.MISSING, doc: str = "", unit: str = "", *,

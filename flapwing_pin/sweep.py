@@ -45,11 +45,10 @@ from pydantic.dataclasses import dataclass as schema
 
 from ._toml import read_toml
 from .errors import FlapwingError, FlapwingValueError, ModelFileError
-from .schema import STRICT, Integer, Number, Positive, Text, setting, validate
-from .sim.config import NAME_PATTERN
+from .schema import NAME_PATTERN, STRICT, Integer, Number, Positive, Text, setting, validate
 from .sim.experiment import build_simulation, load_experiment
 from .sim.metrics import compute_metrics
-from .sim.result import atomic_write_text
+from .sim.store import atomic_write_text, writable_folder
 
 log = logging.getLogger(__name__)
 TABLE = "sweep.csv"
@@ -237,7 +236,11 @@ def sweep_cases(cfg: dict) -> list[SweepCase]:
 
 
 def run_case(base: str, common: list, case: SweepCase) -> dict:
-    """Simulate one case and return its table row (never raises for a bad case)."""
+    """Simulate one case and return its table row; never raises for a bad case.
+
+    Any error in the case (bad input, a fault in the run, a bug) gives a row with status
+    ``failed`` and the message; only Ctrl-C stops the sweep.
+    """
     row = {"case_id": case.case_id, "index": case.index}
     row.update({f"in.{k}": v for k, v in case.inputs})
     start = time.perf_counter()
@@ -246,8 +249,9 @@ def run_case(base: str, common: list, case: SweepCase) -> dict:
         result = sim.run()
         layout = getattr(sim.controller, "aero", None)
         metrics = compute_metrics(result, layout.layout if layout is not None else None)
-    except FlapwingError as err:
-        row.update({"status": "failed", "message": str(err),
+    except Exception as err:  # noqa: BLE001 - one bad case must not stop the sweep
+        message = str(err) if isinstance(err, FlapwingError) else f"{type(err).__name__}: {err}"
+        row.update({"status": "failed", "message": message,
                     "wall_time_s": time.perf_counter() - start})
         return row
     row["status"] = result.status
@@ -255,8 +259,9 @@ def run_case(base: str, common: list, case: SweepCase) -> dict:
     row["settling_time_s"] = metrics["settling_time_s"]
     row["final_error_position"] = metrics["final_error_ratio"]["position"]
     row["final_error_velocity"] = metrics["final_error_ratio"]["velocity"]
-    row["peak_torque_Nm"] = max(metrics["peak_torque_Nm"]["all"])
-    row["max_applied_torque_Nm"] = float(np.abs(result["tau"]).max())
+    row["peak_torque_Nm"] = max(metrics["peak_torque_Nm"]["all"]) if result.t.size else None
+    row["max_applied_torque_Nm"] = (float(np.abs(result["tau"]).max()) if result.t.size
+                                    else None)
     if "steady_lift_N" in metrics:
         row["steady_lift_min_N"], row["steady_lift_max_N"] = metrics["steady_lift_N"]
     row["lyapunov_max_increase"] = metrics.get("lyapunov_max_increase")
@@ -267,12 +272,21 @@ def run_case(base: str, common: list, case: SweepCase) -> dict:
 
 
 def read_table(path) -> list[dict]:
-    """Rows of a sweep table (numbers parsed; empty cells are None)."""
+    """Rows of a sweep table (numbers parsed; empty cells are None).
+
+    Raises ``ValueError`` for a table whose rows do not match its header (a cut file).
+    """
     path = Path(path)
     if not path.is_file():
         return []
     with open(path, newline="", encoding="utf-8") as fh:
-        return [{k: _parse(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+        reader = csv.DictReader(fh)
+        rows = []
+        for row in reader:
+            if None in row or None in row.values() or "case_id" not in row:
+                raise ValueError(f"{path} has a row that does not match its header")
+            rows.append({k: _parse(v) for k, v in row.items()})
+        return rows
 
 
 def _parse(text):
@@ -330,16 +344,69 @@ class _Progress:
         sys.stderr.flush()
 
 
+RECORDS = "cases"  # one JSON record per finished case: the sweep's ground truth
+STATE = "sweep.json"
+
+
+def sweep_digest(cfg: dict) -> str:
+    """SHA-256 of what defines a sweep's cases (its base, overrides, grid and draws)."""
+    keys = ("base", "set", "grid", "random")
+    return hashlib.sha256(json.dumps({k: cfg.get(k) for k in keys}, sort_keys=True,
+                                     default=str).encode()).hexdigest()
+
+
+def _claim_folder(out: Path, cfg: dict, total: int) -> None:
+    """Record the sweep in ``out``, or refuse a folder that holds another sweep."""
+    state = out / STATE
+    digest = sweep_digest(cfg)
+    if state.is_file():
+        try:
+            held = json.loads(state.read_text(encoding="utf-8")).get("sweep_sha256")
+        except (OSError, ValueError):
+            held = None
+        if held is not None and held != digest:
+            raise FlapwingValueError(
+                f"{out} holds the results of another sweep (its sweep file differs from "
+                f"{cfg.get('name', 'this one')!r}); give a new --out to start this sweep, or "
+                "delete the folder")
+    elif (out / TABLE).is_file() or (out / RECORDS).is_dir():
+        raise FlapwingValueError(f"{out} holds sweep results without a {STATE}; give a new "
+                                 "--out to start this sweep")
+    atomic_write_text(state, json.dumps({"sweep_sha256": digest, "sweep": cfg,
+                                         "cases": total}, indent=2, default=str))
+
+
+def _records(out: Path) -> dict:
+    """Every finished case's row, from its record (a damaged record is reported and rerun)."""
+    rows = {}
+    folder = out / RECORDS
+    if not folder.is_dir():
+        return rows
+    for path in sorted(folder.glob("*.json")):
+        try:
+            row = json.loads(path.read_text(encoding="utf-8"))
+            rows[row["case_id"]] = row
+        except (OSError, ValueError, KeyError, TypeError):
+            log.warning("sweep record %s is damaged: its case runs again", path)
+    return rows
+
+
 def run_sweep(cfg: dict, out_dir, workers: int = 2, scheduler: str | None = None,
-              progress: bool = True, stop_after: int | None = None) -> list[dict]:
-    """Run the cases not yet in ``out_dir/sweep.csv``; return all rows (as read back).
+              progress: bool = True, stop_after: int | None = None,
+              retry_failed: bool = False) -> list[dict]:
+    """Run the cases of ``cfg`` not yet finished in ``out_dir``; return every row.
+
+    Each finished case writes ``cases/<id>.json`` (atomically); ``sweep.csv`` is rebuilt from
+    those records after each case, so a damaged table is rewritten whole. A folder records its
+    sweep's digest (``sweep.json``) and refuses another sweep. A resume skips finished cases,
+    and reruns the failed ones only with ``retry_failed``.
 
     Parameters
     ----------
     cfg
         A sweep configuration (:func:`load_sweep`).
     out_dir
-        Where the table goes; an existing table is resumed.
+        Where the records and the table go; an earlier run of the same sweep is resumed.
     workers
         0: a plain loop in this process; N ≥ 1: a local Dask cluster of N worker processes
         (one thread each) bound to 127.0.0.1. Ignored with ``scheduler``.
@@ -347,23 +414,35 @@ def run_sweep(cfg: dict, out_dir, workers: int = 2, scheduler: str | None = None
         Address of an existing Dask scheduler (e.g. ``tcp://10.0.0.5:8786``).
     stop_after
         Stop after this many new cases (what an interruption does; for tests and chunking).
+    retry_failed
+        Run again the cases whose record says ``failed``.
     """
     out = Path(out_dir)
+    writable_folder(out)
     out.mkdir(parents=True, exist_ok=True)
-    table = out / TABLE
     cases = sweep_cases(cfg)
-    rows = {r["case_id"]: r for r in read_table(table)}
-    todo = [c for c in cases if c.case_id not in rows]
+    _claim_folder(out, cfg, len(cases))
+    (out / RECORDS).mkdir(exist_ok=True)
+    rows = _records(out)
+    if (out / TABLE).is_file():
+        try:
+            read_table(out / TABLE)
+        except (OSError, ValueError, csv.Error, UnicodeDecodeError):
+            log.warning("%s was damaged; rebuilt from %d case records", out / TABLE, len(rows))
+    todo = [c for c in cases if c.case_id not in rows
+            or (retry_failed and rows[c.case_id].get("status") == "failed")]
     if stop_after is not None:
         todo = todo[:stop_after]
-    atomic_write_text(out / "sweep.json", json.dumps({"sweep": cfg, "cases": len(cases)},
-                                                     indent=2, default=str))
-    bar = _Progress(len(rows) + len(todo), len(rows), progress)
+    write_table(out / TABLE, list(rows.values()))
+    bar = _Progress(len(rows) + len(todo) - sum(c.case_id in rows for c in todo),
+                    len(rows) - sum(c.case_id in rows for c in todo), progress)
     base, common = cfg["base"], list(cfg.get("set", []))
 
     def finish(row):
+        atomic_write_text(out / RECORDS / f"{row['case_id']}.json",
+                          json.dumps(row, default=str))
         rows[row["case_id"]] = row
-        write_table(table, list(rows.values()))
+        write_table(out / TABLE, list(rows.values()))
         bar.step(row["status"])
 
     if scheduler is None and workers == 0:
@@ -372,7 +451,7 @@ def run_sweep(cfg: dict, out_dir, workers: int = 2, scheduler: str | None = None
     elif todo:
         _run_dask(base, common, todo, finish, workers, scheduler)
     # The table on disk is the result: return it as a reader would see it.
-    return read_table(table)
+    return read_table(out / TABLE)
 
 
 def _run_dask(base, common, todo, finish, workers, scheduler):

@@ -14,7 +14,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from flapwing_pin.sim.result import atomic_write_text
+from flapwing_pin.sim.store import atomic_write_text
 from flapwing_pin.sweep import load_sweep, run_sweep, summary_plots, swept_keys
 
 ROOT = Path(__file__).resolve().parent.parent

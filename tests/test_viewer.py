@@ -353,9 +353,11 @@ def test_export_is_atomic(tmp_path, monkeypatch):
     def fail(src, dst):
         raise OSError("disk full")
 
-    monkeypatch.setattr(viewer_module.os, "replace", fail)
+    from flapwing_pin.sim import store
+
+    monkeypatch.setattr(store.os, "replace", fail)
     with pytest.raises(OSError, match="disk full"):
-        viewer_module._atomic_write(target, "new")
+        store.atomic_write_text(target, "new")
     assert target.read_text(encoding="utf-8") == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["replay.html"]
 

@@ -22,7 +22,18 @@ from ..aero.basis import END_POLICIES, THESIS_NODES_DEG
 from ..aero.coefficients import StallCoefficients
 from ..aero.quasi_steady import AIR_DENSITY, THESIS_WIND
 from ..aero.wind import DrydenTurbulence, SineGust
-from ..schema import STRICT, Flag, Integer, Number, Positive, Text, Vector3, setting, validate
+from ..schema import (
+    NAME_PATTERN,
+    STRICT,
+    Flag,
+    Integer,
+    Number,
+    Positive,
+    Text,
+    Vector3,
+    setting,
+    validate,
+)
 from .integrators import INTEGRATORS
 from .simulator import BACKENDS, SimulationSettings
 
@@ -42,7 +53,6 @@ MAX_STEPS = 1_000_000_000
 
 Gain = Number | tuple[Number, ...] | tuple[tuple[Number, ...], ...]
 Factor = Positive | dict[str, Positive]
-NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
 
 @dataclass(config=STRICT)

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .result import SimulationResult, atomic_write_text
+from .result import SimulationResult
+from .store import atomic_write_text
 
 SETTLING_FRACTION = 0.05  # settling band: 5 % of the initial error
 STEADY_WINDOW_S = 2.0  # [s] window of the steady-state lift range

@@ -1,30 +1,26 @@
-"""Simulation results: the logged series, the configuration, and atomic save/load.
+"""Simulation results: the logged series, the configuration, and their folder on disk.
 
 On disk a result is a folder with ``result.npz`` (the series) and ``result.json`` (status,
-configuration, versions, git revision, wall time). Both are written to temporary files first
-and moved into place, JSON last, so a reader never sees a partial result: a folder whose
-``result.json`` exists holds a complete result.
+configuration, versions, git revision, wall time, and the manifest of every file in the
+folder). The folder is written whole or not at all and verified when read (:mod:`.store`).
 """
 
 from __future__ import annotations
 
-import json
-import os
 import platform
 import subprocess
-import tempfile
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import FlapwingValueError, ModelFileError
+from ..errors import FlapwingValueError
+from .store import ResultFolder, check_writable_folder, json_text, verify
 
-RESULT_JSON = "result.json"
-RESULT_NPZ = "result.npz"
-STATUSES = ("ok", "diverged", "interrupted")
-_FILE_MODE = 0o644  # mkstemp creates 0600 files; results are meant to be shared
+# ok: ran to the end; diverged: left its valid region (NaN, velocity bound, joint limits);
+# failed: an error stopped it (the message says which); interrupted: Ctrl-C.
+STATUSES = ("ok", "diverged", "failed", "interrupted")
 
 
 @dataclass
@@ -98,95 +94,41 @@ class SimulationResult:
         return plot_result(self, folder, section_names=self.config.get("section_names") or None,
                            layout=self.layout())
 
+    def record(self) -> dict:
+        """Everything but the series, as ``result.json`` holds it (without the manifest)."""
+        return {"status": self.status, "message": self.message,
+                "wall_time_s": self.wall_time_s, "config": self.config, "info": self.info}
+
     def save(self, folder) -> Path:
-        """Write ``result.npz`` and ``result.json`` into ``folder`` atomically."""
-        folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
-        meta = {
-            "status": self.status,
-            "message": self.message,
-            "wall_time_s": self.wall_time_s,
-            "config": self.config,
-            "info": self.info,
-            "series": {k: list(np.shape(v)) for k, v in self.series.items()},
-        }
-        atomic_write_npz(folder / RESULT_NPZ, self.series)
-        atomic_write_text(folder / RESULT_JSON, json.dumps(meta, indent=2, default=_json_default))
-        return folder
+        """Write ``result.npz`` and ``result.json`` into ``folder``, whole or not at all.
+
+        A folder holding an earlier result is replaced by the new one in one step; a folder
+        holding anything else is refused (:func:`~.store.check_writable_folder`).
+        """
+        with ResultFolder(folder) as out:
+            return self.write(out)
+
+    def write(self, out: ResultFolder) -> Path:
+        """Write the series into an open :class:`~.store.ResultFolder` and commit it."""
+        record = self.record()
+        json_text(record)  # a record that cannot be JSON fails before any file is written
+        out.write_series(self.series)
+        return out.commit(record, self.series)
 
     @classmethod
     def load(cls, folder) -> SimulationResult:
-        """Read a result saved by :meth:`save`."""
-        folder = Path(folder)
-        meta_path, npz_path = folder / RESULT_JSON, folder / RESULT_NPZ
-        if not meta_path.is_file() or not npz_path.is_file():
-            raise ModelFileError(
-                f"{folder} holds no simulation result (expected {RESULT_JSON} and {RESULT_NPZ})"
-            )
-        try:
-            meta = json.loads(meta_path.read_text(encoding="utf-8"))
-            with np.load(npz_path, allow_pickle=False) as data:
-                series = {k: data[k] for k in data.files}
-        except (OSError, ValueError, json.JSONDecodeError) as err:
-            raise ModelFileError(f"cannot read the result in {folder}: {err}") from err
+        """Read a result saved by :meth:`save`, checked against its manifest.
+
+        Raises
+        ------
+        ModelFileError
+            No result in ``folder``, or one that is incomplete or altered (the message says
+            which file and how).
+        """
+        meta, series = verify(folder)
         return cls(series=series, config=meta["config"], status=meta["status"],
                    message=meta.get("message", ""), wall_time_s=meta.get("wall_time_s", 0.0),
                    info=meta.get("info", {}))
-
-
-def check_writable_folder(folder) -> Path:
-    """``folder`` as a path a result can be written to, or a :class:`FlapwingValueError`.
-
-    The folder itself may not exist yet; its nearest existing ancestor must be a writable
-    folder (checked before any simulation work, so a run never ends unable to save).
-    """
-    folder = Path(folder)
-    probe = folder
-    while not probe.exists():
-        if probe.parent == probe:
-            break
-        probe = probe.parent
-    if probe.exists() and not probe.is_dir():
-        raise FlapwingValueError(f"cannot write results to {folder}: {probe} is a file, "
-                                 "not a folder")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise FlapwingValueError(f"cannot write results to {folder}: {probe} is not writable")
-    return folder
-
-
-def _json_default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
-
-
-def _atomic_write(path: Path, write, binary: bool, suffix: str = "") -> None:
-    """Call ``write(fh)`` on a temporary file in ``path``'s folder, then move it into place."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else
-                                                       {"encoding": "utf-8"})) as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, _FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder."""
-    _atomic_write(path, lambda fh: fh.write(text), binary=False)
-
-
-def atomic_write_npz(path: Path, arrays: dict) -> None:
-    """Write arrays to ``path`` (``.npz``) through a temporary file in the same folder."""
-    _atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays), binary=True, suffix=".npz")
 
 
 def run_info() -> dict:

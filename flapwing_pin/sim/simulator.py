@@ -27,6 +27,13 @@ from .result import SimulationResult, run_info
 from .trajectory import Trajectory
 
 log = logging.getLogger(__name__)
+# Errors that mean the numbers left their valid range: the run diverged rather than failed.
+NUMERICAL_FAULTS = (FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError)
+
+
+def _describe(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0] if text else ''}".rstrip(": ")
 
 
 BACKENDS = ("compiled", "numpy")
@@ -329,6 +336,10 @@ class Simulation:
         report_every = max(1, steps // 100)
         start = time.perf_counter()
         t = 0.0
+        # A run that overflows is caught by the divergence checks; NumPy's warnings would only
+        # repeat it on the terminal.
+        errstate = np.errstate(over="ignore", invalid="ignore", divide="ignore")
+        errstate.__enter__()
         try:
             for k in range(steps + 1):
                 t = k * s.dt
@@ -353,15 +364,21 @@ class Simulation:
                 why = self._divergence(x_new)
                 if why:
                     status, message = "diverged", f"diverged at t = {t + s.dt:.6g} s: {why}"
-                    log.warning(message)
                     break
                 x = x_new
                 if progress is not None and k % report_every == 0:
                     progress(k / steps)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {t:.6g} s"
+        except NUMERICAL_FAULTS as err:
+            status, message = "diverged", f"diverged at t = {t:.6g} s: {_describe(err)}"
+        except Exception as err:  # noqa: BLE001 - a user's wind or law may raise anything
+            status, message = "failed", f"failed at t = {t:.6g} s: {_describe(err)}"
         finally:
             self._held = None
+            errstate.__exit__(None, None, None)
+        if status != "ok":
+            log.info(message)
         wall = time.perf_counter() - start
         if progress is not None and status == "ok":
             progress(1.0)

@@ -10,6 +10,7 @@ process (``python -m flapwing_pin.viewer``) and :class:`ServerProcess` stops it.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import selectors
 import signal
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 from ..errors import FlapwingError
 
 LOOPBACK = "127.0.0.1"
+PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
 START_TIMEOUT = 30.0  # [s] for the child to bind its ports and print its URLs
 PARENT_POLL_MS = 1000  # [ms] between two checks that the parent is still alive
 
@@ -84,9 +86,10 @@ def start_server(web_port: int | None = None, timeout: float = START_TIMEOUT) ->
     if web_port is not None:
         args += ["--web-port", str(int(web_port))]
     log = tempfile.TemporaryFile(mode="w+b")
-    # A new session keeps a Ctrl-C in the terminal from reaching the server before we stop it.
+    # A new session keeps a Ctrl-C in the terminal from reaching the server before we stop it;
+    # the parent-death signal stops it the moment we die, however we die (SIGKILL included).
     process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=log, stdin=subprocess.DEVNULL,
-                               start_new_session=True)
+                               start_new_session=True, preexec_fn=_die_with_parent)
     urls = {}
     deadline = time.monotonic() + timeout
     with selectors.DefaultSelector() as selector:
@@ -110,6 +113,19 @@ def start_server(web_port: int | None = None, timeout: float = START_TIMEOUT) ->
             f"{log_text or 'no output'}"
         )
     return ServerProcess(process, urls["zmq_url"], urls["web_url"], log)
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: ask Linux to send SIGTERM when the parent dies.
+
+    Elsewhere the child's own poll of its parent (``--parent-pid``) does the same, a little
+    later.
+    """
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
 
 
 def _read_log(log) -> str:

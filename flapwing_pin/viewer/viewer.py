@@ -21,10 +21,9 @@ import io
 import json
 import logging
 import math
-import os
-import tempfile
 import time
 import webbrowser
+from html import escape as html_escape
 from pathlib import Path
 
 import meshcat
@@ -36,6 +35,7 @@ import zmq
 
 from ..errors import FlapwingTypeError
 from ..model import RobotModel, load_prototype
+from ..sim.store import atomic_write_text
 from .replay import ReplayFrames, ResultReplay, check_fps, check_speed
 from .scene import RobotScene, meshcat_object
 from .server import ViewerServerError, start_server
@@ -107,21 +107,6 @@ def _connect(zmq_url: str, timeout: float = REPLY_TIMEOUT) -> meshcat.Visualizer
     return vis
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _seek_script(start: float, speed: float) -> str:
     """JavaScript: ``#t=<seconds>`` in the address pauses the replay at that simulated time."""
     return f"""<script>
@@ -142,6 +127,17 @@ def _seek_script(start: float, speed: float) -> str:
 }})();
 </script>
 """
+
+
+def page_title(model_name: str, experiment_name, speed: float) -> str:
+    """The HTML title of a replay.
+
+    Names come from result and data files: they are escaped, so a shared result cannot carry
+    markup or a script into the page.
+    """
+    title = html_escape(str(model_name))
+    title += f" &middot; {html_escape(str(experiment_name))}" if experiment_name else " replay"
+    return title + f" &middot; {speed:g}&times;"
 
 
 def _legend(title: str, scales) -> str:
@@ -487,16 +483,16 @@ class Viewer:
         path = Path(path)
         _, replay, speed = self._set_animation(result, fps, speed, frames, True)
         html = self.static_html()
-        title = f"{replay.model.name} replay"
-        name = (replay.result.config or {}).get("experiment") or {}
-        if isinstance(name, dict) and name.get("name"):
-            title = f"{replay.model.name} &middot; {name['name']}"
-        title += f" &middot; {speed:g}&times;"
+        experiment = (replay.result.config or {}).get("experiment") or {}
+        title = page_title(replay.model.name,
+                           experiment.get("name") if isinstance(experiment, dict) else None,
+                           speed)
         html = html.replace(_TITLE, f"<title>flapwing_pin: {title}</title>", 1)
         tail = html.rfind("</body>")
         extra = _legend(title, self.scales) + _seek_script(replay.start, speed)
         html = html[:tail] + extra + html[tail:] if tail >= 0 else html + extra
-        _atomic_write(path, html)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, html)
         return path
 
 

@@ -184,12 +184,16 @@ class CompiledLoop:
         except KeyboardInterrupt:
             t = max(int(lp.ints[NEXT_STEP]) - 1, 0) * sim.settings.dt
             status, message = "interrupted", f"interrupted at t = {t:.6g} s"
+        except Exception as err:  # noqa: BLE001 - e.g. the progress callback's; keep the data
+            t = max(int(lp.ints[NEXT_STEP]) - 1, 0) * sim.settings.dt
+            status, message = "failed", f"failed at t = {t:.6g} s: {type(err).__name__}: {err}"
         wall = time.perf_counter() - start
         if code not in (loop.RUNNING, loop.FINISHED):
             detail = Buffer.region(lp.buf, lp.info[0]["o_detail"], 3)
             status = "diverged"
             message = f"diverged at t = {detail[1]:.6g} s: {self._why(code, detail)}"
-            log.warning(message)
+        if status != "ok":
+            log.info(message)
         if progress is not None and status == "ok":
             progress(1.0)
         result = SimulationResult(series=self.series(), config=sim.describe(), status=status,

@@ -70,7 +70,7 @@ def configuration_rate_into(floating, q, v, out):
 def control(sys, loop, t, x, k, with_true):
     """The law at ``(t, x)`` (measured state of step ``k``): τ and dΩ̂/dt into ``law_out``.
 
-    Returns its Lyapunov value, or NaN when a mass matrix is not positive definite.
+    Returns ``(Lyapunov value, ok)``; not ok when a mass matrix is not positive definite.
     """
     li = loop.info[0]
     nq, nv, n, p = li.nq, li.nv, li.n, li.p
@@ -90,14 +90,15 @@ def control(sys, loop, t, x, k, with_true):
     if not li.shared:
         ctrl = sys.ctrl
         if not model_terms_into(ctrl, sys.air, t, qm, vm):
-            return np.nan
+            return np.nan, False
     if li.has_pred and not model_terms_into(sys.pred, sys.air, t, qm, vm):
-        return np.nan
+        return np.nan, False
     law_out = buf[li.o_law_out : li.o_law_out + n + p]
     ref = buf[li.o_ref : li.o_ref + 3 * n].reshape((3, n))
     omega_true = buf[li.o_omega_true : li.o_omega_true + p]
-    return control_into(sys.law, ctrl, sys.pred, sys.truth, qm, vm, ref, omega_hat, omega_true,
-                        with_true and li.has_true, law_out[:n], law_out[n:])
+    lyapunov = control_into(sys.law, ctrl, sys.pred, sys.truth, qm, vm, ref, omega_hat,
+                            omega_true, with_true and li.has_true, law_out[:n], law_out[n:])
+    return lyapunov, True
 
 
 @inline
@@ -111,6 +112,9 @@ def evaluate(sys, loop, t, x, k, stage, record, dx):
     li = loop.info[0]
     nq, nv, n, p = li.nq, li.nv, li.n, li.p
     buf = loop.buf
+    for i in range(x.size):
+        if not np.isfinite(x[i]):  # a stage state a step made non-finite
+            return NOT_FINITE
     ref = buf[li.o_ref : li.o_ref + 3 * n].reshape((3, n))
     reference_into(loop, t, ref)
     plant = sys.plant
@@ -118,8 +122,8 @@ def evaluate(sys, loop, t, x, k, stage, record, dx):
         return SINGULAR_MASS
     hold = li.hold_steps
     if hold == 0 or (stage == 0 and k % hold == 0):
-        lyapunov = control(sys, loop, t, x, k, record or hold > 0)
-        if np.isnan(lyapunov):
+        lyapunov, ok = control(sys, loop, t, x, k, record or hold > 0)
+        if not ok:
             return SINGULAR_MASS
         buf[li.o_detail + 2] = lyapunov
     law_out = buf[li.o_law_out : li.o_law_out + n + p]
@@ -291,7 +295,7 @@ def run_block(sys, loop, stop):
             status = evaluate(sys, loop, t + rk_c[i] * h, x if i == 0 else xs, k, i,
                               i == 0 and k % li.log_every == 0, stages[i])
             if status != RUNNING:
-                detail[1] = t
+                detail[1] = t if i == 0 else t + h  # a later stage: the step fails
                 return status
             if i == 0 and k == li.steps:
                 loop.ints[NEXT_STEP] = k + 1

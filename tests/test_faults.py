@@ -1,0 +1,366 @@
+"""Results and sweeps under faults: killed writers, failing runs, damaged files, hostile names.
+
+The writers are killed with SIGKILL at chosen points through the store's test hook
+(``FLAPWING_TEST_EVENTS`` records each step, ``FLAPWING_TEST_PAUSE`` holds the writer there), and
+the folder is then read as a user would: it holds the complete earlier result or the complete
+new one, never a mix, and no temporary file.
+"""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flapwing_pin as fp
+from flapwing_pin.aero import BasisCoefficients, QuasiSteadyAero, Wind
+from flapwing_pin.controllers import ComputedTorque
+from flapwing_pin.sim import (
+    Plant,
+    Simulation,
+    SimulationResult,
+    SimulationSettings,
+    thesis_flapping,
+)
+from flapwing_pin.sim.store import RESULT_JSON, RESULT_NPZ, recover
+from flapwing_pin.sweep import load_sweep, read_table, run_sweep
+from flapwing_pin.viewer.viewer import page_title
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+
+
+def _cli(*argv, env=None, cwd=None, timeout=600):
+    return subprocess.run([sys.executable, "-m", "flapwing_pin.cli", *argv], capture_output=True,
+                          text=True, env=env or ENV, cwd=cwd, timeout=timeout)
+
+
+def _run(out: Path, duration: float):
+    proc = _cli("run", "e3", "--duration", str(duration), "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    return SimulationResult.load(out)
+
+
+def _hidden_siblings(folder: Path):
+    return [p.name for p in folder.parent.iterdir() if p.name.startswith(f".{folder.name}.")]
+
+
+# -- whole or nothing -----------------------------------------------------------------------
+
+KILL_POINTS = ["wrote metrics.json", "wrote result.npz",
+               "wrote result.json", "exchanged the new result with the earlier one",
+               "removed the earlier result"]
+
+
+@pytest.mark.parametrize("event", KILL_POINTS)
+def test_a_writer_killed_at_any_point_leaves_the_old_or_the_new_result(tmp_path, event):
+    out = tmp_path / "run"
+    _run(out, 0.05)  # the earlier result
+    events = tmp_path / "events"
+    pause_at = "moved the earlier result aside" if event.startswith("exchanged") else event
+    env = dict(ENV, FLAPWING_TEST_EVENTS=str(events), FLAPWING_TEST_PAUSE="60",
+               FLAPWING_TEST_PAUSE_AT=pause_at)
+    writer = subprocess.Popen([sys.executable, "-m", "flapwing_pin.cli", "run", "e3",
+                               "--duration", "0.1", "--out", str(out), "--quiet"], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 300
+        seen = []
+        while time.monotonic() < deadline and writer.poll() is None:
+            seen = events.read_text().splitlines() if events.is_file() else []
+            if event in seen or (event.startswith("exchanged") and
+                                 "moved the earlier result aside" in seen):
+                break
+            time.sleep(0.05)
+        else:
+            pytest.fail(f"the writer never reached {event!r}; it did {seen}")
+        os.kill(writer.pid, signal.SIGKILL)
+        writer.wait()
+    finally:
+        if writer.poll() is None:
+            writer.kill()
+    if out.exists():
+        names = sorted(p.name for p in out.iterdir())
+        assert not [n for n in names if n.startswith(".")], names
+        result = SimulationResult.load(out)  # complete and intact, or this raises
+        assert result.t[-1] in (pytest.approx(0.05), pytest.approx(0.1))
+        if result.t[-1] == pytest.approx(0.05):  # the earlier one: its own figures only
+            assert json.loads((out / RESULT_JSON).read_text())["config"]["settings"][
+                "duration"] == 0.05
+    else:  # killed between the two renames of the fallback: the next reader restores it
+        recover(out)
+        assert SimulationResult.load(out).t[-1] == pytest.approx(0.05)
+    recover(out)
+    assert _hidden_siblings(out) == []
+
+
+def test_a_rerun_that_is_refused_leaves_the_earlier_result(tmp_path):
+    out = tmp_path / "run"
+    _run(out, 0.05)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    proc = _cli("run", "e3", "--duration", "0.1", "--out", str(out), "--set",
+                "title=1979-05-27")
+    assert proc.returncode == 2 and "title" in proc.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_new_run_replaces_the_earlier_figures_and_animation(tmp_path):
+    out = tmp_path / "run"
+    proc = _cli("run", "e3", "--duration", "0.05", "--out", str(out), "--quiet", "--html")
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "animation.html").is_file()
+    _run(out, 0.05)
+    assert not (out / "animation.html").exists()
+    manifest = json.loads((out / RESULT_JSON).read_text())["files"]
+    assert set(manifest) == {p.name for p in out.iterdir()} - {RESULT_JSON}
+
+
+def test_a_folder_of_other_files_is_never_replaced(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    proc = _cli("run", "e3", "--duration", "0.05", "--out", str(tmp_path))
+    assert proc.returncode == 2 and "not a flapwing_pin result" in proc.stderr
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+# -- damaged results -------------------------------------------------------------------------
+
+def _damage(folder: Path, how: str) -> None:
+    npz, meta = folder / RESULT_NPZ, folder / RESULT_JSON
+    if how == "truncated":
+        npz.write_bytes(npz.read_bytes()[: npz.stat().st_size // 2])
+    elif how == "zero bytes":
+        npz.write_bytes(b"")
+    elif how == "bit flipped":
+        data = bytearray(npz.read_bytes())
+        data[len(data) // 2] ^= 0x10
+        npz.write_bytes(bytes(data))
+    elif how == "no config":
+        record = json.loads(meta.read_text())
+        del record["config"]
+        meta.write_text(json.dumps(record))
+    elif how == "another run's series":
+        other = folder.parent / "larus"
+        proc = _cli("run", "e4", "--duration", "0.05", "--out", str(other), "--quiet")
+        assert proc.returncode == 0, proc.stderr
+        npz.write_bytes((other / RESULT_NPZ).read_bytes())
+
+
+@pytest.mark.parametrize("how", ["truncated", "zero bytes", "bit flipped", "no config",
+                                 "another run's series"])
+@pytest.mark.parametrize("verb", ["export-html", "play"])
+def test_a_damaged_result_is_refused_with_what_is_wrong(tmp_path, how, verb):
+    out = tmp_path / "run"
+    _run(out, 0.05)
+    _damage(out, how)
+    argv = [verb, str(out)] + (["-o", str(tmp_path / "a.html")] if verb == "export-html"
+                               else ["--speed", "100"])
+    proc = _cli(*argv, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    expected = {"truncated": "bytes", "zero bytes": "bytes", "bit flipped": "SHA-256",
+                "no config": "'config'", "another run's series": "bytes"}[how]
+    assert expected in lines[0] or "SHA-256" in lines[0], lines[0]
+    assert not (tmp_path / "a.html").exists()
+
+
+# -- faults keep their data ------------------------------------------------------------------
+
+def _loop(wind, backend="compiled", integrator="ros34pw2", duration=0.3):
+    model = fp.load_prototype("daedalus")
+    aero = QuasiSteadyAero(model, wind=Wind(wind))
+    truth = BasisCoefficients.thesis(aero.layout.section_names)
+    settings = SimulationSettings(duration=duration, integrator=integrator, backend=backend,
+                                  dt=1e-3 if integrator == "ros34pw2" else 2e-5)
+    return Simulation(Plant(model, aero, truth), ComputedTorque(model, 50.0, 50.0),
+                      thesis_flapping(4), settings)
+
+
+def _nan_after(t):
+    return (0.0, -5.0, 0.0) if t < 0.1 else (math.nan, -5.0, 0.0)
+
+
+def _raise_after(t):
+    if t >= 0.1:
+        raise RuntimeError("sensor lost")
+    return (0.0, -5.0, 0.0)
+
+
+def _interrupt_after(t):
+    if t >= 0.1:
+        raise KeyboardInterrupt
+    return (0.0, -5.0, 0.0)
+
+
+@pytest.mark.parametrize("integrator", ["ros34pw2", "rk4"])
+@pytest.mark.parametrize(("wind", "status", "words"), [
+    (_nan_after, "failed", "wind at t="), (_raise_after, "failed", "RuntimeError: sensor lost"),
+    (_interrupt_after, "interrupted", "interrupted at t")])
+def test_a_fault_in_a_user_function_keeps_every_sample(tmp_path, wind, status, words,
+                                                       integrator):
+    result = _loop(wind, integrator=integrator).run()
+    assert result.status == status and words in result.message
+    assert 0.095 <= result.t[-1] <= 0.1 and np.all(np.isfinite(result["q"]))
+    result.save(tmp_path / "run")
+    again = SimulationResult.load(tmp_path / "run")
+    assert again.status == status and again.t.size == result.t.size
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+@pytest.mark.parametrize("integrator", ["ros34pw2", "ros2", "rk4"])
+def test_an_overflowing_run_is_saved_as_diverged(tmp_path, backend, integrator):
+    out = tmp_path / "run"
+    proc = _cli("run", "e3", "--duration", "0.2", "--out", str(out), "--quiet", "--set",
+                "aero.rho=1e300", "--set", f"simulation.backend={backend}", "--integrator",
+                integrator, "--dt", "1e-3" if integrator != "rk4" else "2e-5")
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stderr.strip().count("diverged at t") == 1
+    result = SimulationResult.load(out)
+    assert result.status == "diverged" and result.t.size >= 1
+    assert (out / "metrics.json").is_file()
+
+
+# -- sweeps ----------------------------------------------------------------------------------
+
+def _sweep_file(tmp_path, grid='"aero.rho" = [1.2, 1e300, 1.0]', name="s.toml"):
+    path = tmp_path / name
+    path.write_text(f'base = "e3"\nset = ["simulation.duration=0.02"]\n[grid]\n{grid}\n')
+    return path
+
+
+def test_one_bad_case_does_not_stop_a_sweep_and_a_resume_does_not_rerun_it(tmp_path):
+    cfg = load_sweep(_sweep_file(tmp_path))
+    rows = run_sweep(cfg, tmp_path / "out", workers=0, progress=False)
+    by_rho = {r["in.aero.rho"]: r for r in rows}
+    assert sorted(by_rho) == [1.0, 1.2, 1e300]
+    assert by_rho[1e300]["status"] == "diverged" and by_rho[1.2]["status"] == "ok"
+    stamps = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "out" / "cases").iterdir()}
+    run_sweep(cfg, tmp_path / "out", workers=0, progress=False)
+    assert stamps == {p.name: p.stat().st_mtime_ns
+                      for p in (tmp_path / "out" / "cases").iterdir()}
+
+
+def test_failed_cases_are_kept_and_rerun_only_when_asked(tmp_path, monkeypatch):
+    from flapwing_pin import sweep
+
+    cfg = load_sweep(_sweep_file(tmp_path, '"aero.rho" = [1.2, 1.1]'))
+    real = sweep.build_simulation
+
+    def flaky(config):
+        if config.aero.rho == 1.1:
+            raise RuntimeError("a bug in a case")
+        return real(config)
+
+    monkeypatch.setattr(sweep, "build_simulation", flaky)
+    rows = run_sweep(cfg, tmp_path / "out", workers=0, progress=False)
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert len(failed) == 1 and "RuntimeError: a bug in a case" in failed[0]["message"]
+    monkeypatch.setattr(sweep, "build_simulation", real)
+    rows = run_sweep(cfg, tmp_path / "out", workers=0, progress=False)
+    assert [r["status"] for r in rows].count("failed") == 1
+    rows = run_sweep(cfg, tmp_path / "out", workers=0, progress=False, retry_failed=True)
+    assert {r["status"] for r in rows} == {"ok"}
+
+
+def test_a_sweep_folder_refuses_another_sweep(tmp_path):
+    run_sweep(load_sweep(_sweep_file(tmp_path, '"aero.rho" = [1.2]')), tmp_path / "out",
+              workers=0, progress=False)
+    other = load_sweep(_sweep_file(tmp_path, '"aero.rho" = [1.0]', "t.toml"))
+    with pytest.raises(fp.FlapwingError, match="holds the results of another sweep"):
+        run_sweep(other, tmp_path / "out", workers=0, progress=False)
+    proc = _cli("sweep", str(tmp_path / "t.toml"), "--out", str(tmp_path / "out"),
+                "--workers", "0")
+    assert proc.returncode == 2 and "new --out" in proc.stderr
+
+
+def test_a_damaged_table_is_rebuilt_from_the_case_records(tmp_path, caplog):
+    cfg = load_sweep(_sweep_file(tmp_path, '"aero.rho" = [1.2, 1.1]'))
+    rows = run_sweep(cfg, tmp_path / "out", workers=0, progress=False)
+    table = tmp_path / "out" / "sweep.csv"
+    text = table.read_text()
+    table.write_text(text[: len(text) - 40])
+    with pytest.raises(ValueError):
+        read_table(table)
+    again = run_sweep(cfg, tmp_path / "out", workers=0, progress=False)
+    assert "damaged" in caplog.text
+    assert [r["case_id"] for r in again] == [r["case_id"] for r in rows]
+
+
+def test_a_sweep_killed_while_writing_resumes_to_the_full_table(tmp_path):
+    sweep_file = _sweep_file(tmp_path, '"aero.rho" = [1.2, 1.1, 1.0]')
+    events = tmp_path / "events"
+    env = dict(ENV, FLAPWING_TEST_EVENTS=str(events), FLAPWING_TEST_PAUSE="60",
+               FLAPWING_TEST_PAUSE_AT="wrote sweep.csv")
+    writer = subprocess.Popen([sys.executable, "-m", "flapwing_pin.cli", "sweep",
+                               str(sweep_file), "--out", str(tmp_path / "out"), "--workers",
+                               "0", "--quiet"], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        seen = events.read_text().splitlines() if events.is_file() else []
+        if "wrote sweep.csv" in seen[1:]:  # the table after the first case's record
+            break
+        time.sleep(0.05)
+    os.kill(writer.pid, signal.SIGKILL)
+    writer.wait()
+    assert not [p for p in (tmp_path / "out").rglob(".*")]
+    rows = run_sweep(load_sweep(sweep_file), tmp_path / "out", workers=0, progress=False)
+    assert sorted(r["in.aero.rho"] for r in rows) == [1.0, 1.1, 1.2]
+    assert len(list((tmp_path / "out" / "cases").glob("*.json"))) == 3
+
+
+# -- hostile names, reuse, the viewer's server -----------------------------------------------
+
+def test_names_that_reach_html_are_escaped():
+    title = page_title("daedalus", "</title><script>alert(1)</script>", 1.0)
+    assert "<script>" not in title and "&lt;/title&gt;&lt;script&gt;" in title
+
+
+def test_a_result_naming_markup_is_refused_before_export(tmp_path):
+    out = tmp_path / "run"
+    _run(out, 0.05)
+    record = json.loads((out / RESULT_JSON).read_text())
+    record["config"]["experiment"]["name"] = "</title><script>alert(1)</script>"
+    (out / RESULT_JSON).write_text(json.dumps(record))
+    proc = _cli("export-html", str(out), "-o", str(tmp_path / "a.html"), timeout=120)
+    assert proc.returncode == 2 and "name" in proc.stderr
+    assert not (tmp_path / "a.html").exists()
+
+
+def test_report_reuses_a_run_only_when_its_settings_match(tmp_path, caplog):
+    from flapwing_pin.report import _run_or_reuse
+
+    first = _run_or_reuse("e3", ["simulation.duration=0.05"], tmp_path / "e3", reuse=True)
+    same = _run_or_reuse("e3", ["simulation.duration=0.05"], tmp_path / "e3", reuse=True)
+    assert same.result.info == first.result.info  # read back, not rerun
+    other = _run_or_reuse("e3", ["simulation.duration=0.1"], tmp_path / "e3", reuse=True)
+    assert "other settings" in caplog.text and other.result.t[-1] == pytest.approx(0.1)
+
+
+def test_the_viewer_server_dies_with_its_parent(tmp_path):
+    code = ("from flapwing_pin.viewer.server import start_server; import time, sys; "
+            "s = start_server(); print(s.pid, flush=True); time.sleep(60)")
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                              env=ENV)
+    server_pid = int(parent.stdout.readline())
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 1.0
+    alive = True
+    while time.monotonic() < deadline:
+        try:
+            os.kill(server_pid, 0)
+            with open(f"/proc/{server_pid}/stat") as fh:
+                alive = fh.read().split()[2] != "Z"
+        except (ProcessLookupError, FileNotFoundError):
+            alive = False
+        if not alive:
+            break
+        time.sleep(0.02)
+    assert not alive, "the server outlived its parent by more than 1 s"
