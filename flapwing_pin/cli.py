@@ -1,7 +1,7 @@
 """The ``flapwing`` command line.
 
 Verbs: ``list``, ``info``, ``show``, ``run``, ``report``, ``sweep``, ``demo``, ``view``,
-``play``, ``export-html``. Every verb has ``--help``.
+``play``, ``export-html``, ``trim``. Every verb has ``--help``.
 
 Exit status: 0 success; 1 a simulation diverged, failed or was interrupted by its own checks;
 2 bad input (one line on standard error, before any simulation work); 3 an internal error (the
@@ -247,6 +247,32 @@ def cmd_export_html(args) -> int:
     return export_main(args.result_dir, args.output, args.fps, args.speed)
 
 
+def cmd_trim(args) -> int:
+    """Icarus's level-flight trim orbit, its Floquet multipliers and the flight controller."""
+    from .flight.trim import analyse, write_trim
+    from .model import load_prototype
+
+    if args.prototype != "icarus" and not args.prototype.endswith(".toml"):
+        raise FlapwingValueError(f"trim needs Icarus (or an Icarus-like .toml prototype), got "
+                                 f"{args.prototype!r}")
+    model = load_prototype(args.prototype, fixed_base=False)
+    say = None if args.quiet else (lambda message: print(f"trim: {message} ...",
+                                                          file=sys.stderr))
+    analysis = analyse(model, airspeed=args.airspeed, frequency=args.frequency, progress=say)
+    out = Path(args.out) if args.out else Path("out") / f"trim_{model.name}"
+    paths = write_trim(analysis, out)
+    data = analysis.to_json()
+    params = ", ".join(f"{k[:-4]} {v:.3g}°" for k, v in data["parameters"].items() if v)
+    print(f"orbit: period {data['period_s']:.4g} s, pitch {data['pitch_deg']:.3g}°, {params}; "
+          f"periodicity defect {data['orbit_residual']:.2g}")
+    worst = max(abs(complex(*z)) for z in data["floquet_open_loop"])
+    best = max(abs(complex(*z)) for z in data["floquet_closed_loop"])
+    print(f"Floquet: largest |multiplier| {worst:.4g} open loop, {best:.4g} with the "
+          f"stroke-to-stroke LQR; controllable: {data['controllability']['controllable']}")
+    print(f"wrote {paths[0]} and {paths[1]} ({data['timings_s']['total']:.1f} s)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flapwing``."""
     from .sim.experiment import experiment_names
@@ -345,6 +371,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=_positive_float, default=1.0,
                    help="playback speed (default: %(default)s)")
     p.set_defaults(func=cmd_export_html)
+
+    p = sub.add_parser("trim", help="Icarus's level-flight trim orbit, Floquet multipliers and "
+                                    "flight controller (trim.json)")
+    p.add_argument("prototype", help="icarus, or the path of an Icarus-like .toml prototype")
+    p.add_argument("--airspeed", type=_positive_float, default=8.0,
+                   help="level-flight airspeed, into a head wind of that speed [m/s] "
+                        "(default: %(default)s)")
+    p.add_argument("--frequency", type=_positive_float, default=3.8,
+                   help="stroke frequency [Hz] (default: %(default)s)")
+    p.add_argument("--out", help="output folder (default: out/trim_<prototype>)")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.set_defaults(func=cmd_trim)
     return parser
 
 

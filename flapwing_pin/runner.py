@@ -8,8 +8,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from .flight.loads import flight_metrics
 from .sim.experiment import build_simulation, load_experiment
-from .sim.flight import flight_metrics
 from .sim.metrics import compute_metrics, write_metrics
 from .sim.result import SimulationResult
 from .sim.store import ResultFolder, check_writable_folder

@@ -15,9 +15,7 @@ from flapwing_pin.aero import (
     QuasiSteadyAero,
 )
 from flapwing_pin.controllers import FloatingBaseInversion
-from flapwing_pin.sim import Plant, Simulation, SimulationSettings
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
-from flapwing_pin.sim.flight import (
+from flapwing_pin.flight.loads import (
     body_pose,
     flapping_trajectory,
     mount_wrench,
@@ -25,6 +23,8 @@ from flapwing_pin.sim.flight import (
     roll_pitch_yaw,
     trim_search,
 )
+from flapwing_pin.sim import Plant, Simulation, SimulationSettings
+from flapwing_pin.sim.experiment import build_simulation, load_experiment
 
 HEAD_WIND = (-5.0, 0.0, 0.0)
 
@@ -142,7 +142,7 @@ def test_symmetric_flapping_gives_no_roll_or_yaw():
     assert abs(loads.aero_force[1]) < 1e-12 * np.abs(loads.aero_force).max()
     sim = build_simulation(load_experiment("e7", ["simulation.duration=0.3"]))
     res = sim.run()
-    from flapwing_pin.sim.flight import mounted_loads
+    from flapwing_pin.flight.loads import mounted_loads
 
     mount, aero_w = mounted_loads(sim, res)
     assert np.abs(aero_w[:, [3, 5]]).mean() < 1e-12 * np.abs(aero_w[:, :3]).max()

@@ -15,7 +15,7 @@ import math
 from types import SimpleNamespace
 from typing import Annotated, Literal
 
-from pydantic import Discriminator, Tag, model_validator
+from pydantic import Discriminator, Field, Tag, model_validator
 from pydantic.dataclasses import dataclass
 
 from ..aero.basis import END_POLICIES, THESIS_NODES_DEG
@@ -51,6 +51,7 @@ _SIM, _SINE, _DRYDEN, _STALL = (_defaults(c) for c in (SimulationSettings, SineG
 MAX_LOG_SAMPLES = 5_000_000
 MAX_STEPS = 1_000_000_000
 
+Weight = Annotated[float, Field(ge=0.0, strict=True)]
 Gain = Number | tuple[Number, ...] | tuple[tuple[Number, ...], ...]
 Factor = Positive | dict[str, Positive]
 
@@ -321,6 +322,26 @@ class BodyConfig:
 
 
 @dataclass(config=STRICT)
+class FlightConfig:
+    """Level flight about Icarus's trim orbit: the airspeed is the head wind's mean speed."""
+
+    frequency_hz: Number = setting(3.8, "stroke frequency of the trim", "Hz", gt=0.0)
+    outer_loop: Literal["lqr", "off"] = setting(
+        "lqr", "the stroke-to-stroke LQR, or off (every stroke flies the trim)")
+    pitch_offset_deg: Number = setting(0.0, "initial pitch off the orbit, nose up", "deg")
+    airspeed_offset: Number = setting(0.0, "initial airspeed off the orbit", "m/s")
+    evaluated_after_s: Number = setting(2.0, "flight metrics: maxima over the strokes after "
+                                             "this time", "s", ge=0.0)
+    state_weights: tuple[Weight, Weight, Weight, Weight, Weight, Weight, Weight, Weight,
+                         Weight, Weight, Weight, Weight] = setting(
+        (0.1, 0.1, 10.0, 10.0, 10.0, 10.0, 1.0, 1.0, 1.0, 0.1, 0.1, 0.1),
+        "LQR weights of (x, y, z, θx, θy, θz, u, v, w, p, q, r) at the stroke start",
+        "1/m², 1/rad², s²/m², s²/rad²")
+    input_weight: Positive = setting(1000.0, "LQR weight of the stroke parameters' changes",
+                                     "1/rad²")
+
+
+@dataclass(config=STRICT)
 class NoiseConfig:
     """Gaussian noise on the joint positions and velocities the controller measures."""
 
@@ -363,6 +384,9 @@ class ExperimentConfig:
         None, "approximate inversion's predicted model; not set: the plant's")
     plant: PlantConfig = setting(default_factory=PlantConfig, doc="actuators")
     body: BodyConfig | None = setting(None, "initial body state (free flight); not set: at rest")
+    flight: FlightConfig | None = setting(
+        None, "fly Icarus's trim orbit with a flight controller (free flight; replaces "
+              "[trajectory] and [body]); not set: none")
     noise: NoiseConfig | None = setting(None, "measurement noise; not set: none")
     uncertainty: UncertaintyConfig | None = setting(
         None, "plant parameter uncertainty; not set: none")
@@ -374,6 +398,14 @@ class ExperimentConfig:
                              f"{self.controller.law}")
         if self.body is not None and self.mode != "free_flight":
             raise ValueError("[body] applies to mode = \"free_flight\" only")
+        if self.flight is not None:
+            if self.mode != "free_flight":
+                raise ValueError("[flight] applies to mode = \"free_flight\" only")
+            if self.body is not None:
+                raise ValueError("[flight] starts the body on its trim orbit: remove [body] "
+                                 "(use flight.pitch_offset_deg, flight.airspeed_offset)")
+            if self.trajectory != ThesisFlapping():
+                raise ValueError("[flight] flies the trim's stroke law: remove [trajectory]")
         return self
 
     @classmethod

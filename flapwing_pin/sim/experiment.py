@@ -36,6 +36,7 @@ from ..controllers import (
     FloatingBaseInversion,
 )
 from ..errors import FlapwingValueError
+from ..flight.loads import body_pose, flapping_trajectory
 from ..model import load_prototype
 from ..schema import as_dict
 from ..spec import PROTOTYPE_NAMES, load_spec
@@ -51,7 +52,6 @@ from .config import (
     SteadyWind,
     ThesisFlapping,
 )
-from .flight import body_pose, flapping_trajectory
 from .plant import Plant
 from .simulator import Simulation, SimulationSettings
 from .trajectory import SinusoidTrajectory, thesis_flapping
@@ -348,11 +348,21 @@ def build_simulation(cfg) -> Simulation:
             v0 = np.concatenate([np.asarray(velocity, dtype=float), np.zeros(model.n_joints)])
         else:
             q0 = joints
+    flight = None
+    if cfg.flight is not None:
+        from ..flight.setup import prepare_flight
+
+        flight = prepare_flight(cfg.flight, plant_model, plant_aero, truth, s.dt)
+        q0, v0 = flight.q0, flight.v0
     _check_initial_pose(model, q0)
     noise = cfg.noise
-    sim = Simulation(plant, controller, _trajectory(cfg, model), settings, q0=q0, v0=v0,
+    trajectory = flight.trajectory if flight is not None else _trajectory(cfg, model)
+    sim = Simulation(plant, controller, trajectory, settings, q0=q0, v0=v0,
                      omega0=omega0, omega_true=omega_true,
                      noise=None if noise is None else (noise.q_std, noise.v_std, noise.seed))
+    if flight is not None:
+        sim.supervisor = flight.supervisor
+        sim.flight = flight.reference()
     sim.experiment = as_dict(cfg)
     sim.area_override = None if cfg.aero.override_areas is None else {
         "prototype": prototype_areas, "used": [sec.area for sec in spec.sections]}

@@ -155,6 +155,10 @@ class Simulation:
         self._step = 0
         self.experiment = None  # the experiment configuration this loop was built from
         self.area_override = None  # {"prototype": [...], "used": [...]} section areas [m²]
+        # An outer loop called as supervisor(t, q, v) before every step (the flight controller
+        # of flapwing_pin.flight changes the stroke law between strokes); NumPy path only.
+        self.supervisor = None
+        self.flight = None  # the trim orbit's stroke means a flight run is measured against
         self.noise = None
         if noise is not None:
             q_std, v_std, seed = noise
@@ -344,6 +348,8 @@ class Simulation:
             for k in range(steps + 1):
                 t = k * s.dt
                 self._step = k
+                if self.supervisor is not None:
+                    self.supervisor(t, x[: self._nq], x[self._nq : self._nq + self._nv])
                 if s.control_dt is not None and k % hold == 0:
                     self._held = None
                     q, v, omega_hat = self._split(x)
@@ -414,6 +420,7 @@ class Simulation:
                 },
                 "torque_limit": None if plant.torque_limit is None else plant.torque_limit.tolist(),
             },
+            "supervisor": None if self.supervisor is None else self.supervisor.settings(),
             "noise": None if self.noise is None else list(self.noise[2]),
             "q0": self.q0.tolist(),
             "v0": self.v0.tolist(),

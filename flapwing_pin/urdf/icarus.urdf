@@ -3,7 +3,7 @@
 <robot name="icarus">
   <link name="body">
     <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <origin xyz="0.02 0 0" rpy="0 0 0"/>
       <mass value="0.25"/>
       <inertia ixx="0.00026667" ixy="0" ixz="0" iyy="0.0020083" iyz="0" izz="0.0020083"/>
     </inertial>
@@ -11,7 +11,7 @@
       <geometry>
         <box size="0.3 0.08 0.08"/>
       </geometry>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <origin xyz="0.02 0 0" rpy="0 0 0"/>
       <material name="body">
         <color rgba="0.55 0.6 0.65 1"/>
       </material>

@@ -17,11 +17,14 @@ import time
 
 import numpy as np
 
+from ...flight.control import StrokeController
+from ...flight.stroke import STROKE_JOINTS, StrokeTrajectory
 from ..integrators import ExplicitRungeKutta, get_integrator
 from ..result import SimulationResult, run_info
 from ..trajectory import ConstantTrajectory, SinusoidTrajectory
 from . import _jit, laws, loop
 from .records import LOOP, NEXT_STEP, PIVOTS, ROWS, Buffer, Loop, LoopSystem
+from .stroke import LAW_SIZE, N_STROKE_JOINTS, stroke_law
 from .tables import (
     Unsupported,
     air_record,
@@ -38,7 +41,17 @@ log = logging.getLogger(__name__)
 BLOCK_STEPS = 2000
 
 
+def _stroke_region(trajectory, model) -> np.ndarray:
+    """The stroke law's window (of stroke 0), home pose and joint indices, for the kernel."""
+    n = model.n_joints
+    home = model.home()[-n:]
+    idx = [model.joint_names.index(j) for j in STROKE_JOINTS]
+    return np.concatenate([stroke_law(trajectory, 0), home, np.array(idx, dtype=float)])
+
+
 def _trajectory(trajectory, n: int) -> tuple[np.ndarray, float]:
+    if type(trajectory) is StrokeTrajectory:
+        return np.zeros((3, n)), 0.0
     if type(trajectory) is SinusoidTrajectory:
         rows = [trajectory.offsets, trajectory.amplitudes, trajectory.phases]
         return np.array(rows, dtype=float), trajectory.omega
@@ -71,6 +84,10 @@ class CompiledLoop:
 
     def __init__(self, sim):
         self.sim = sim
+        stroke = type(sim.trajectory) is StrokeTrajectory
+        if sim.supervisor is not None and not (stroke and type(sim.supervisor) is
+                                               StrokeController):
+            raise Unsupported("an outer loop (a supervisor) other than the stroke controller")
         plant, controller = sim.plant, sim.controller
         model = plant.model
         n, nq, nv, p = model.n_joints, model.nq, model.nv, controller.n_params
@@ -101,6 +118,8 @@ class CompiledLoop:
         pred_rec = model_record(controller.model, None) if approximate else plant_rec
         self.system = LoopSystem(plant_rec, ctrl_rec, pred_rec, law, truth, air)
         self.loop = self._loop(shared, approximate, n, nq, nv, p, law_aero)
+        # Stroke law: the next stroke whose window the kernel does not have yet.
+        self._strokes = 1 if stroke else None
 
     def _loop(self, shared, approximate, n, nq, nv, p, law_aero) -> Loop:
         sim, settings = self.sim, self.sim.settings
@@ -122,13 +141,16 @@ class CompiledLoop:
             has_limit=plant.torque_limit is not None,
             check_limits=settings.stop_at_joint_limits,
             velocity_bound=settings.velocity_bound, traj_omega=omega,
+            traj_kind=(loop.TRAJ_STROKE if type(sim.trajectory) is StrokeTrajectory
+                       else loop.TRAJ_SINE),
             log_hats=bool(p and sim._layout_matches()), hat_policy=hat_policy,
             n_hat_nodes=hat_nodes.size, n_hats=n_hats)
         for key, value in scalars.items():
             info[key] = value
         layout = Buffer()
         for name, shape in (("rk_a", (s, s)), ("rk_b", s), ("rk_c", s), ("ros_c", (s, s)),
-                            ("traj", (3, n)), ("limit", n), ("lower", n), ("upper", n),
+                            ("traj", (3, n)), ("stroke", LAW_SIZE + n + N_STROKE_JOINTS),
+                            ("limit", n), ("lower", n), ("upper", n),
                             ("omega_true", p), ("hat_nodes", hat_nodes.size), ("x", nx),
                             ("x_new", nx), ("x_stage", nx), ("stages", (s, nx)),
                             ("ref", (3, n)), ("q_meas", nq), ("v_meas", nv), ("q_rate", nq),
@@ -138,7 +160,9 @@ class CompiledLoop:
             info["o_" + name] = layout.add(name, shape)
         values = {
             "rk_a": rk_a, "rk_b": np.array(rk_b), "rk_c": np.array(rk_c), "ros_c": ros_c,
-            "traj": traj, "lower": model.lower_limits, "upper": model.upper_limits,
+            "traj": traj, "lower": model.lower_limits,
+            **({"stroke": _stroke_region(sim.trajectory, model)}
+               if type(sim.trajectory) is StrokeTrajectory else {}), "upper": model.upper_limits,
             "hat_nodes": hat_nodes, "x": np.concatenate([sim.q0, sim.v0, sim.omega0]),
         }
         if plant.torque_limit is not None:
@@ -178,7 +202,10 @@ class CompiledLoop:
         start = time.perf_counter()
         try:
             while code == loop.RUNNING:
-                code = loop.run_block(system, lp, int(lp.ints[NEXT_STEP]) + block)
+                stop = int(lp.ints[NEXT_STEP]) + block
+                if self._strokes is not None:
+                    stop = min(stop, self._stroke_step(int(lp.ints[NEXT_STEP])))
+                code = loop.run_block(system, lp, stop)
                 if progress is not None and code == loop.RUNNING:
                     progress(min(1.0, lp.ints[NEXT_STEP] / max(steps, 1)))
         except KeyboardInterrupt:
@@ -200,6 +227,31 @@ class CompiledLoop:
                                   message=message, wall_time_s=wall, info=run_info())
         result.info["backend"] = {"name": "compiled", "fallback": None}
         return result
+
+    def _stroke_step(self, step: int) -> int:
+        """Prepare the stroke starting in step ``step`` (if any); the next such step.
+
+        The step ``j`` holding the start of stroke ``k`` (``j·dt + dt ≥ kT``) is where the
+        outer loop decides stroke ``k`` (as on the NumPy path) and where the kernel's window of
+        the stroke law moves to stroke ``k``.
+        """
+        sim, lp = self.sim, self.loop
+        traj, dt = sim.trajectory, sim.settings.dt
+        k = self._strokes
+        if step >= self._decision(k):
+            if sim.supervisor is not None:
+                x = Buffer.region(lp.buf, lp.info[0]["o_x"], int(lp.info[0]["nx"]))
+                nq, nv = sim.model.nq, sim.model.nv
+                sim.supervisor(step * dt, x[:nq].copy(), x[nq : nq + nv].copy())
+            start = int(lp.info[0]["o_stroke"])
+            lp.buf[start : start + LAW_SIZE] = stroke_law(traj, k)
+            self._strokes = k = k + 1
+        return self._decision(k)
+
+    def _decision(self, k: int) -> int:
+        """The step holding the start of stroke ``k``."""
+        dt = self.sim.settings.dt
+        return max(0, int(math.ceil((k * self.sim.trajectory.period - 1e-12) / dt)) - 1)
 
     def series(self) -> dict:
         """The logged rows so far, as the NumPy path's series."""

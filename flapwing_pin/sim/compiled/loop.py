@@ -18,18 +18,26 @@ from .aero import forces_into, hat_values_into
 from .laws import control_into, velocity_jacobian_into
 from .linalg import cholesky_solve_into, lu_into, lu_solve_into
 from .records import DETAIL, NEXT_STEP, PIVOTS, ROWS, W_READY
+from .stroke import LAW_SIZE, N_STROKE_JOINTS, stroke_into
 from .terms import model_terms_into
 
 EXPLICIT, ROSENBROCK = 0, 1
+TRAJ_SINE, TRAJ_STROKE = 0, 1
 # Status codes of run_block (backend.CompiledLoop turns them into messages).
 RUNNING, FINISHED, NOT_FINITE, VELOCITY_BOUND, JOINT_LIMIT, SINGULAR_MASS, SINGULAR_W = range(7)
 
 
 @kernel
 def reference_into(loop, t, ref):
-    """The sinusoidal reference ``q_d = o + A sin(ω t + φ)`` and its derivatives, rows of ref."""
+    """The reference ``q_d = o + A sin(ω t + φ)`` or Icarus's stroke law, rows of ref."""
     li = loop.info[0]
     n = li.n
+    if li.traj_kind == TRAJ_STROKE:
+        law = loop.buf[li.o_stroke : li.o_stroke + LAW_SIZE]
+        home = loop.buf[li.o_stroke + LAW_SIZE : li.o_stroke + LAW_SIZE + n]
+        idx = loop.buf[li.o_stroke + LAW_SIZE + n : li.o_stroke + LAW_SIZE + n + N_STROKE_JOINTS]
+        stroke_into(law, home, idx, t, ref)
+        return
     traj = loop.buf[li.o_traj : li.o_traj + 3 * n].reshape((3, n))
     w = li.traj_omega
     for i in range(n):

@@ -24,7 +24,7 @@ from ..aero.coefficients import CoefficientModel
 from ..aero.quasi_steady import QuasiSteadyAero
 from ..errors import FlapwingValueError
 from ..model import RobotModel
-from .trajectory import SinusoidTrajectory
+from ..sim.trajectory import SinusoidTrajectory
 
 
 def body_pose(pitch: float = 0.0, position=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -230,6 +230,16 @@ def roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
+def world_velocity(quat: np.ndarray, v_body: np.ndarray) -> np.ndarray:
+    """World-axes velocities ``R(quat) v`` of rows of unit quaternions (xyzw) and body vectors."""
+    quat = np.asarray(quat, dtype=float)
+    vec, w = quat[..., :3], quat[..., 3:]
+    v = np.asarray(v_body, dtype=float)
+    # Rodrigues form of the quaternion rotation: v + 2 w (q × v) + 2 q × (q × v).
+    cross = np.cross(vec, v)
+    return v + 2 * w * cross + 2 * np.cross(vec, cross)
+
+
 def mounted_loads(sim, result):
     """Mount and aerodynamic wrenches of a wind-tunnel run.
 
@@ -297,4 +307,64 @@ def flight_metrics(sim, result) -> tuple[dict, dict]:
             "max_roll_yaw_tilt_deg": float(lateral_tilt.max()),
             "max_abs_lateral_m": float(np.abs(q[:, 1]).max()),
         }
+        if getattr(sim, "flight", None) is not None:
+            metrics["flight"] = flight_errors(sim, result)
     return metrics, series
+
+
+#: The goals of stabilised flight (docs/icarus.md, e9): largest stroke-mean errors.
+FLIGHT_GOALS = {"altitude_error_max_m": 0.25, "pitch_error_max_deg": 5.0,
+                "roll_error_max_deg": 5.0, "airspeed_error_max_mps": 0.5}
+
+
+def stroke_means(t, q, v, wind, period: float) -> np.ndarray:
+    """Per whole stroke: ``(start time, altitude, pitch°, roll°, airspeed)`` means, rows.
+
+    ``wind(t)`` is the air velocity at the body (world axes); airspeed is the body origin's
+    speed through it.
+    """
+    rpy = np.degrees(roll_pitch_yaw(q[:, 3:7]))
+    air = world_velocity(q[:, 3:7], v[:, :3]) - np.array([wind(tk) for tk in t])
+    speed = np.linalg.norm(air, axis=1)
+    rows = []
+    for k in range(int(np.floor(t[-1] / period + 1e-9))):
+        mask = (t >= k * period - 1e-12) & (t < (k + 1) * period - 1e-12)
+        if mask.sum() < 2:
+            continue
+        rows.append([k * period, q[mask, 2].mean(), rpy[mask, 1].mean(), rpy[mask, 0].mean(),
+                     speed[mask].mean()])
+    return np.array(rows).reshape(-1, 5)
+
+
+def flight_errors(sim, result) -> dict:
+    """The ``flight`` metrics: stroke-mean errors against the orbit's, after a settling time."""
+    ref = sim.flight
+    aero = sim.plant.aero
+    means = stroke_means(result.t, result["q"], result["v"],
+                         lambda t: aero.wind.at(t, np.zeros((1, 3)))[0], ref["period_s"])
+    after = ref["evaluated_after_s"]
+    late = means[means[:, 0] >= after - 1e-9]
+    orbit = ref["means"]
+    out = {"evaluated_after_s": after, "strokes_evaluated": int(late.shape[0]),
+           "outer_loop": ref["outer_loop"], "orbit_stroke_means": orbit,
+           "goals": FLIGHT_GOALS,
+           "stroke_means": {"columns": ["start_s", "altitude_m", "pitch_deg", "roll_deg",
+                                        "airspeed_mps"], "rows": means.tolist()}}
+    if late.shape[0] == 0:
+        for key in FLIGHT_GOALS:
+            out[key] = None
+        out["holds_goals"] = False
+        return out
+    errors = np.abs(late[:, 1:] - [orbit["altitude_m"], orbit["pitch_deg"], orbit["roll_deg"],
+                                   orbit["airspeed_mps"]])
+    for key, column in zip(FLIGHT_GOALS, errors.T, strict=True):
+        out[key] = float(column.max())
+    out["holds_goals"] = bool(result.status == "ok" and all(
+        out[key] <= goal for key, goal in FLIGHT_GOALS.items()))
+    supervisor = sim.supervisor
+    if supervisor is not None and supervisor.history:
+        changes = np.degrees(np.abs(np.array([u for _, _, u in supervisor.history])))
+        out["parameter_change_max_deg"] = dict(zip(
+            supervisor.trajectory.trim.as_degrees(),
+            changes.max(axis=0).tolist(), strict=True))
+    return out

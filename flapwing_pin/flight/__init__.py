@@ -1,0 +1,10 @@
+"""Icarus in flight: mount loads, stroke averages, periodic trim, Floquet stability, control.
+
+- :mod:`.loads`: wind-tunnel mount wrench, stroke-mean loads, the averaged trim search, the
+  flight metrics of a run.
+- :mod:`.stroke`: the stroke law (flapping amplitude, bias, sweep, twist) and its stroke-to-stroke
+  schedule.
+- :mod:`.orbit`: the body's dynamics along the stroke, the periodic orbit by multiple shooting
+  and its Floquet multipliers.
+- :mod:`.control`: the stroke-to-stroke flight controller (discrete LQR on the stroke map).
+"""

@@ -1,0 +1,113 @@
+"""An experiment's ``[flight]`` table turned into a closed loop about Icarus's trim orbit.
+
+:func:`prepare_flight` computes (or reuses, within the process) the trim analysis of the
+experiment's airspeed and truth, and returns the stroke law, the initial state off the orbit
+and the outer loop the simulation runs (see docs/icarus.md, e9).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import FlapwingValueError
+from .control import StrokeController
+from .orbit import CompiledBodyDynamics, orbit_states, retract
+from .stroke import StrokeTrajectory
+from .trim import TrimAnalysis, analyse
+
+_CACHE: dict[str, TrimAnalysis] = {}
+
+
+@dataclass
+class FlightSetup:
+    """What a flight experiment adds to a simulation."""
+
+    analysis: TrimAnalysis
+    trajectory: StrokeTrajectory
+    q0: np.ndarray
+    v0: np.ndarray
+    supervisor: StrokeController | None
+    evaluated_after: float  # [s]
+
+    def reference(self) -> dict:
+        """The orbit's stroke means and period, for the flight metrics."""
+        return {"period_s": self.analysis.orbit.period, "means": self.analysis.means,
+                "evaluated_after_s": self.evaluated_after,
+                "parameters_deg": self.analysis.orbit.parameters.as_degrees(),
+                "outer_loop": "off" if self.supervisor is None else "lqr"}
+
+
+def mean_wind(wind) -> np.ndarray:
+    """The mean of an experiment's wind (a vector, a gust or a turbulence model)."""
+    if isinstance(wind, (np.ndarray, tuple, list)):
+        return np.asarray(wind, dtype=float)
+    return np.asarray(wind.mean, dtype=float)
+
+
+def trim_for(model, sections, coefficients, airspeed: float, frequency: float, rho: float,
+             weights, input_weight: float) -> TrimAnalysis:
+    """:func:`~.trim.analyse`, computed once per process for the same arguments."""
+    key = json.dumps([model.describe(), [(s.name, s.area, s.ac) for s in sections], airspeed,
+                      frequency, coefficients.describe(), rho, list(weights), input_weight],
+                     default=str)
+    if key not in _CACHE:
+        _CACHE[key] = analyse(model, airspeed=airspeed, frequency=frequency,
+                              coefficients=coefficients, rho=rho, sections=sections,
+                              state_weights=weights, input_weight=input_weight)
+    return _CACHE[key]
+
+
+def prepare_flight(flight, model, aero, coefficients, dt: float) -> FlightSetup:
+    """The stroke law, initial state and outer loop of a ``[flight]`` table.
+
+    ``aero`` is the plant's aerodynamic model (its wind's mean must be a head wind along −x:
+    Icarus flies along +x at the wind's speed); ``coefficients`` the plant's truth.
+    """
+    if "theta1" not in model.joint_names or not model.floating:
+        raise FlapwingValueError(f"[flight] needs Icarus in free flight; {model.name} has "
+                                 f"joints {list(model.joint_names)}")
+    wind = mean_wind(aero.wind._const if aero.wind._const is not None else aero.wind._func)
+    airspeed = float(-wind[0])
+    if not (airspeed > 0 and abs(wind[1]) < 1e-12 and abs(wind[2]) < 1e-12):
+        raise FlapwingValueError(
+            f"[flight] flies level along +x into a head wind: aero.wind's mean must be "
+            f"[-U, 0, 0] with U > 0 (the airspeed), got {wind.tolist()}")
+    analysis = trim_for(model, aero.sections, coefficients, airspeed, flight.frequency_hz, aero.rho,
+                        flight.state_weights, flight.input_weight)
+    orbit = analysis.orbit
+    trajectory = StrokeTrajectory(model, orbit.frequency, orbit.parameters)
+    # Off the orbit: pitched nose up (about −y) and slower through the air (world x).
+    x0 = retract(orbit.initial_state, np.concatenate(
+        [np.zeros(4), [-math.radians(flight.pitch_offset_deg)], np.zeros(7)]))
+    rot = _rotation(x0[3:7])
+    x0[7:10] += rot.T @ np.array([flight.airspeed_offset, 0.0, 0.0])
+    ref = trajectory(0.0)
+    q0 = np.concatenate([x0[:7], ref.q])
+    v0 = np.concatenate([x0[7:13], ref.v])
+    supervisor = None
+    if flight.outer_loop == "lqr":
+        dyn = CompiledBodyDynamics(model, analysis_aero(model, aero, airspeed), coefficients)
+        supervisor = StrokeController(orbit, analysis.gain, trajectory, dt,
+                                      orbit_states(dyn, orbit))
+    return FlightSetup(analysis, trajectory, q0, v0, supervisor, flight.evaluated_after_s)
+
+
+def analysis_aero(model, aero, airspeed: float):
+    """The plant's sections in the steady head wind of the trim."""
+    from ..aero.quasi_steady import QuasiSteadyAero
+
+    return QuasiSteadyAero(model, aero.sections, rho=aero.rho, wind=(-airspeed, 0.0, 0.0),
+                           basis=aero.basis)
+
+
+def _rotation(quat: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    return pin.Quaternion(quat[3], *quat[:3]).normalized().toRotationMatrix()
+
+
+__all__ = ["FlightSetup", "prepare_flight", "trim_for"]

@@ -1,0 +1,169 @@
+"""Icarus's stroke law and its stroke-to-stroke schedule (docs/icarus.md eq. F1).
+
+One stroke of period ``T = 1/f`` moves Icarus's five joints as::
+
+    θ1 = b + A sin(2π f t)                          (flapping: bias b, amplitude A)
+    θ3 = θ3_home + s + Δs,   θ5 = θ5_home + s − Δs   (hand-wing sweep, symmetric and differential)
+    θ4 = θ4_home + w + Δw + W cos(2π f t),   θ6 = θ6_home + w − Δw + W cos(2π f t)
+                                           (hand-wing twist: symmetric, differential, and the
+                                            pronation W in phase with the flapping velocity)
+
+The seven numbers ``p = (A, b, s, w, Δs, Δw, W)`` are the stroke parameters. With ``Δs = Δw = 0``
+the two wings mirror each other (θ3 = θ5 and θ4 = θ6 is the mirror pose). A flight controller
+changes ``p`` once per stroke; to keep the joint motion smooth (positions, velocities and
+accelerations continuous) stroke ``k`` blends from the previous stroke's parameters to its own
+with the quintic ``σ(φ) = 10φ³ − 15φ⁴ + 6φ⁵`` of the stroke phase ``φ ∈ [0, 1)``::
+
+    p(t) = p_{k−1} + (p_k − p_{k−1}) σ(φ),   φ = f t − k.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .._validate import as_vector
+from ..controllers.base import Reference
+from ..errors import FlapwingValueError
+from ..sim.trajectory import Trajectory
+
+#: The stroke parameters, in the order of :meth:`StrokeParameters.vector`.
+PARAMETER_NAMES = ("amplitude", "bias", "sweep", "twist", "sweep_diff", "twist_diff",
+                   "pronation")
+#: The joints a stroke moves, in Icarus's joint order.
+STROKE_JOINTS = ("theta1", "theta3", "theta4", "theta5", "theta6")
+
+
+@dataclass(frozen=True)
+class StrokeParameters:
+    """One stroke's parameters [rad]; see the module docstring (eq. F1)."""
+
+    amplitude: float = math.radians(20.0)
+    bias: float = 0.0
+    sweep: float = 0.0
+    twist: float = 0.0
+    sweep_diff: float = 0.0
+    twist_diff: float = 0.0
+    pronation: float = 0.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not math.isfinite(value):
+                raise FlapwingValueError(f"stroke parameter {f.name} must be finite, got {value}")
+
+    def vector(self) -> np.ndarray:
+        """``p`` as an array in :data:`PARAMETER_NAMES` order."""
+        return np.array([getattr(self, name) for name in PARAMETER_NAMES])
+
+    @classmethod
+    def from_vector(cls, p) -> StrokeParameters:
+        """The parameters of an array in :data:`PARAMETER_NAMES` order."""
+        p = as_vector(p, len(PARAMETER_NAMES), "stroke parameters")
+        return cls(*map(float, p))
+
+    def as_degrees(self) -> dict:
+        """``{name_deg: value}`` for result files."""
+        return {f"{name}_deg": math.degrees(getattr(self, name)) for name in PARAMETER_NAMES}
+
+
+def _smoothstep(phase: float) -> tuple[float, float, float]:
+    """``σ, dσ/dφ, d²σ/dφ²`` of the quintic blend at ``phase`` in [0, 1]."""
+    p = min(max(phase, 0.0), 1.0)
+    return (p**3 * (10 - 15 * p + 6 * p * p), 30 * p * p * (1 - p) ** 2,
+            60 * p * (1 - p) * (1 - 2 * p))
+
+
+class StrokeTrajectory(Trajectory):
+    """Icarus's joint reference from a schedule of stroke parameters (eq. F1).
+
+    Parameters
+    ----------
+    model
+        The Icarus model (its joints must include :data:`STROKE_JOINTS`); the home pose is the
+        reference for sweep and twist.
+    frequency
+        Stroke frequency f [Hz].
+    parameters
+        The parameters of every stroke until changed (the trim).
+
+    :meth:`set_stroke` fixes the parameters of one stroke (a flight controller calls it at the
+    start of each stroke); strokes never set keep the latest parameters set before them.
+    """
+
+    def __init__(self, model, frequency: float, parameters: StrokeParameters):
+        names = list(model.joint_names)
+        missing = [j for j in STROKE_JOINTS if j not in names]
+        if missing:
+            raise FlapwingValueError(f"the stroke law needs Icarus's joints {list(STROKE_JOINTS)}"
+                                     f"; {model.name} lacks {missing}")
+        if not (math.isfinite(frequency) and frequency > 0):
+            raise FlapwingValueError(f"stroke frequency must be > 0 Hz, got {frequency}")
+        self.n = model.n_joints
+        self.frequency = float(frequency)
+        self.period = 1.0 / self.frequency
+        self._idx = [names.index(j) for j in STROKE_JOINTS]
+        self._home = model.home()[-model.n_joints:].copy()
+        self._schedule = {0: parameters.vector()}
+        self._trim = parameters
+
+    @property
+    def trim(self) -> StrokeParameters:
+        """The parameters the schedule started from."""
+        return self._trim
+
+    def stroke_index(self, t: float) -> int:
+        """The stroke ``k`` that time ``t`` falls in (``k T ≤ t < (k+1) T``)."""
+        return int(math.floor(t * self.frequency + 1e-9))
+
+    def set_stroke(self, k: int, parameters) -> None:
+        """Parameters of stroke ``k`` (a :class:`StrokeParameters` or an array)."""
+        p = (parameters.vector() if isinstance(parameters, StrokeParameters)
+             else as_vector(parameters, len(PARAMETER_NAMES), "stroke parameters"))
+        self._schedule[int(k)] = np.array(p, dtype=float)
+
+    def parameters(self, k: int) -> np.ndarray:
+        """The parameter vector in force for stroke ``k``."""
+        if k in self._schedule:
+            return self._schedule[k]
+        earlier = [j for j in self._schedule if j <= k]
+        return self._schedule[max(earlier)] if earlier else self._schedule[min(self._schedule)]
+
+    def blended(self, t: float):
+        """``p(t), ṗ(t), p̈(t)``: the parameters blended within the stroke of ``t``."""
+        k = self.stroke_index(t)
+        new, old = self.parameters(k), self.parameters(k - 1)
+        if k <= 0 or np.array_equal(new, old):
+            zero = np.zeros_like(new)
+            return new, zero, zero
+        s, ds, dds = _smoothstep(t * self.frequency - k)
+        jump = new - old
+        f = self.frequency
+        return old + jump * s, jump * ds * f, jump * dds * f * f
+
+    def __call__(self, t):
+        """Joint positions, velocities and accelerations at ``t`` (eq. F1)."""
+        (amp, bias, sweep, twist, dsw, dtw, pron), dp, ddp = self.blended(t)
+        w = 2 * math.pi * self.frequency
+        sn, cs = math.sin(w * t), math.cos(w * t)
+        q, v, a = self._home.copy(), np.zeros(self.n), np.zeros(self.n)
+        i1, i3, i4, i5, i6 = self._idx
+        q[i1] += bias + amp * sn
+        v[i1] = dp[1] + dp[0] * sn + amp * w * cs
+        a[i1] = ddp[1] + ddp[0] * sn + 2 * dp[0] * w * cs - amp * w * w * sn
+        for i, sign, base, diff in ((i3, 1, 2, 4), (i5, -1, 2, 4), (i4, 1, 3, 5), (i6, -1, 3, 5)):
+            q[i] += (sweep if base == 2 else twist) + sign * (dsw if diff == 4 else dtw)
+            v[i] = dp[base] + sign * dp[diff]
+            a[i] = ddp[base] + sign * ddp[diff]
+        for i in (i4, i6):
+            q[i] += pron * cs
+            v[i] += dp[6] * cs - pron * w * sn
+            a[i] += ddp[6] * cs - 2 * dp[6] * w * sn - pron * w * w * cs
+        return Reference(q, v, a)
+
+    def settings(self):
+        """The law, its frequency and the starting parameters."""
+        return {"kind": "icarus_stroke", "frequency_hz": self.frequency,
+                "parameters_deg": self._trim.as_degrees()}
