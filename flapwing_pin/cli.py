@@ -208,6 +208,11 @@ def cmd_sweep(args) -> int:
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     print(f"{len(rows)} cases: " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())))
+    flights = [r for r in rows if r.get("holds_goals") is not None]
+    if flights:
+        held = sum(r["holds_goals"] in (True, "True") for r in flights)
+        print(f"flight goals held in {held} of {len(flights)} cases "
+              f"({100 * held / len(flights):.0f} %)")
     print(f"wrote {out / 'sweep.csv'} and {len(plots)} summary plots")
     return 0
 

@@ -265,6 +265,12 @@ def run_case(base: str, common: list, case: SweepCase) -> dict:
     if "steady_lift_N" in metrics:
         row["steady_lift_min_N"], row["steady_lift_max_N"] = metrics["steady_lift_N"]
     row["lyapunov_max_increase"] = metrics.get("lyapunov_max_increase")
+    if getattr(sim, "flight", None) is not None and result.t.size > 1:
+        from .flight.loads import FLIGHT_GOALS, flight_errors
+
+        flight = flight_errors(sim, result)
+        row["holds_goals"] = flight["holds_goals"]
+        row.update({key: flight[key] for key in FLIGHT_GOALS})
     row["simulated_s"] = result.duration
     row["wall_time_s"] = metrics["wall_time_s"]
     row["real_time_factor"] = metrics["real_time_factor"]

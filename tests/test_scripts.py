@@ -49,3 +49,14 @@ def test_readme_library_example_runs(tmp_path):
     assert (tmp_path / "out" / "my_run" / "result.json").is_file()
     assert (tmp_path / "out" / "my_run" / "joint_errors.png").is_file()
     assert (tmp_path / "out" / "e3_short" / "metrics.json").is_file()
+
+
+def test_flight_study_runs(tmp_path):
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "flight_study.py"), "--out",
+                          str(tmp_path / "runs"), "--figures", str(tmp_path / "figs"),
+                          "--duration", "0.6"], capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-1500:]
+    assert "controllability" in out.stdout and "steady_lqr" in out.stdout
+    assert (tmp_path / "runs" / "trim" / "trim.json").is_file()
+    for name in ("icarus_floquet_multipliers.png", "icarus_e9_stroke_means.png"):
+        assert (tmp_path / "figs" / name).stat().st_size > 5000

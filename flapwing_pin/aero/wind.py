@@ -98,6 +98,9 @@ class DrydenTurbulence:
                 den = [tau**2, 2 * tau, 1.0]
             # Unit-intensity white noise sampled at dt has variance 1/dt.
             noise = rng.standard_normal(n) / math.sqrt(self.dt)
+            if sigma[k] == 0.0:  # a calm component (the noise is still drawn: same series)
+                comps.append(np.zeros(n))
+                continue
             _, out, _ = signal.lsim((num, den), noise, times)
             comps.append(out)
         along = mean / speed
