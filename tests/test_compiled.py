@@ -256,6 +256,10 @@ def test_compiled_runs_match_numpy_on_each_option(option):
     np.testing.assert_allclose(compiled["q"], numpy_run["q"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(compiled["tau"], numpy_run["tau"], rtol=0,
                                atol=1e-7 * np.abs(numpy_run["tau"]).max())
+    # The running maxima of every step (several steps per logged row with rk4, ros2, heun).
+    np.testing.assert_allclose(compiled["tau_peak"], numpy_run["tau_peak"], rtol=0,
+                               atol=1e-7 * np.abs(numpy_run["tau"]).max())
+    np.testing.assert_array_equal(compiled["tau_peak_t"], numpy_run["tau_peak_t"])
 
 
 def test_a_python_wind_falls_back_to_numpy_and_says_so(caplog):

@@ -11,7 +11,7 @@ import numpy as np
 from .result import SimulationResult
 from .store import atomic_write_text
 
-SETTLING_FRACTION = 0.05  # settling band: 5 % of the initial error
+SETTLING_FRACTION = 0.05  # settling band: 5 % of the initial error (positions, velocities)
 STEADY_WINDOW_S = 2.0  # [s] window of the steady-state lift range
 FINAL_WINDOW_S = 1.0  # [s] window of the final error ratio
 PARAM_MOVE_FRACTION = 0.01  # an Ω̂ entry counts as updated past 1 % of its initial value
@@ -38,7 +38,56 @@ def settling_time(t: np.ndarray, error: np.ndarray, fraction: float = SETTLING_F
     return None if last == t.size - 1 else float(t[last + 1])
 
 
-def compute_metrics(result: SimulationResult, layout=None) -> dict:
+def _settling(t, q_err, v_err) -> dict:
+    """Settling of the positions, of the velocities, and of both (the later of the two)."""
+    pos, vel = settling_time(t, q_err), settling_time(t, v_err)
+    known = [x for x in (pos, vel) if x is not None]
+    both = max(known) if known else None
+    # A signal that never settles keeps the run unsettled; one with no initial error does not.
+    never = [x is None and np.abs(e[0]).max() > 0 for x, e in ((pos, q_err), (vel, v_err))]
+    return {"both": None if any(never) else both, "position": pos, "velocity": vel}
+
+
+def _torque_rows(result: SimulationResult, start: SimulationResult | None):
+    """``(t, |τ| per row, time of each, how it was sampled)`` of a run.
+
+    A row holds the largest |τ| of every step since the previous row when the run kept them
+    (``tau_peak``), else the logged sample. With ``start``, a finer run of the run's first
+    seconds (:func:`~flapwing_pin.sim.transient.refine_start`), those seconds come from it.
+    """
+    def rows(res):
+        t = res.t
+        if "tau_peak" in res.series:
+            return t, res["tau_peak"], res["tau_peak_t"]
+        return t, np.abs(res["tau"]), np.repeat(t[:, None], res["tau"].shape[1], axis=1)
+
+    t, value, when = rows(result)
+    settings = (result.config.get("settings") or {})
+    tracked = "tau_peak" in result.series
+    how = (f"every integration step (dt = {settings.get('dt')} s)" if tracked
+           else f"logged samples (every {settings.get('log_dt')} s)")
+    if start is None or start.t.size == 0:
+        return t, value, when, how
+    t0, value0, when0 = rows(start)
+    end = float(t0[-1])
+    later = t > end
+    fine = (start.config.get("settings") or {}).get("dt")
+    how = f"the first {end:.4g} s at dt = {fine} s, then " + how
+    return (np.concatenate([t0, t[later]]), np.concatenate([value0, value[later]]),
+            np.concatenate([when0, when[later]]), how)
+
+
+def _peaks(t, value, when, mask) -> tuple[list, list] | tuple[None, None]:
+    if not mask.any():
+        return None, None
+    sub, times = value[mask], when[mask]
+    where = np.argmax(sub, axis=0)
+    cols = np.arange(sub.shape[1])
+    return sub[where, cols].tolist(), times[where, cols].tolist()
+
+
+def compute_metrics(result: SimulationResult, layout=None,
+                    start: SimulationResult | None = None) -> dict:
     """The issue's metrics from a result.
 
     Parameters
@@ -48,24 +97,34 @@ def compute_metrics(result: SimulationResult, layout=None) -> dict:
     layout
         The controller's :class:`~flapwing_pin.aero.OmegaLayout`, to count updated parameters
         per section (adaptive laws only).
+    start
+        The run's first seconds at a finer step (:func:`~.transient.refine_start`): the torque
+        peaks of those seconds are taken from it.
     """
     t = result.t
     n = result["q_d"].shape[1]
     q_err = result["q"][:, -n:] - result["q_d"]
     v_err = result["v"][:, -n:] - result["v_d"]
-    tau = result["tau"]
-    settle = settling_time(t, q_err)
+    settling = _settling(t, q_err, v_err)
+    settle = settling["both"]
     split = settle if settle is not None else t[-1] / 2
-    transient, steady = t <= split, t > split
+    rows_t, value, when, how = _torque_rows(result, start)
+    peak_all, peak_time = _peaks(rows_t, value, when, np.ones(rows_t.size, dtype=bool))
+    transient, _ = _peaks(rows_t, value, when, rows_t <= split)
+    steady, _ = _peaks(rows_t, value, when, rows_t > split)
     out = {
         "status": result.status,
         "duration_s": result.duration,
         "settling_time_s": settle,
+        "settling_time_by_signal_s": {"position": settling["position"],
+                                      "velocity": settling["velocity"]},
         "peak_torque_Nm": {
-            "all": np.abs(tau).max(axis=0).tolist(),
-            "transient": np.abs(tau[transient]).max(axis=0).tolist(),
-            "steady_state": (np.abs(tau[steady]).max(axis=0).tolist() if steady.any() else None),
+            "all": peak_all,
+            "time_s": peak_time,
+            "transient": transient,
+            "steady_state": steady,
             "split_time_s": float(split),
+            "sampled": how,
         },
     }
     if "total_lift" in result.series:
@@ -74,9 +133,13 @@ def compute_metrics(result: SimulationResult, layout=None) -> dict:
         out["steady_lift_N"] = [float(lift.min()), float(lift.max())]
     final = t >= t[-1] - FINAL_WINDOW_S
     q0, v0 = np.abs(q_err[0]).max(), np.abs(v_err[0]).max()
+    # A run no longer than the window would compare its start with itself (a ratio of 1).
+    long_enough = result.duration > FINAL_WINDOW_S
     out["final_error_ratio"] = {
-        "position": _json_float(np.abs(q_err[final]).max() / q0) if q0 else None,
-        "velocity": _json_float(np.abs(v_err[final]).max() / v0) if v0 else None,
+        "position": _json_float(np.abs(q_err[final]).max() / q0) if q0 and long_enough
+        else None,
+        "velocity": _json_float(np.abs(v_err[final]).max() / v0) if v0 and long_enough
+        else None,
     }
     after5 = t >= 5.0
     if after5.any():

@@ -22,6 +22,7 @@ from .._validate import as_vector, check_choice
 from ..controllers.base import Controller
 from ..errors import FlapwingValueError
 from .integrators import get_integrator
+from .peaks import StepPeaks
 from .plant import Plant
 from .result import SimulationResult, run_info
 from .trajectory import Trajectory
@@ -152,6 +153,7 @@ class Simulation:
         law_aero = getattr(controller, "aero", None)
         self.shares_terms = controller.model is model and law_aero in (None, plant.aero)
         self._held = None
+        self._peaks = None  # StepPeaks of the run in progress
         self._step = 0
         self.experiment = None  # the experiment configuration this loop was built from
         self.area_override = None  # {"prototype": [...], "used": [...]} section areas [m²]
@@ -171,7 +173,7 @@ class Simulation:
         nq, nv = self._nq, self._nv
         return x[:nq], x[nq : nq + nv], x[nq + nv :]
 
-    def _evaluate(self, t, x, record=False):
+    def _evaluate(self, t, x, record=False, track=False):
         q, v, omega_hat = self._split(x)
         ref = self.trajectory(t)
         terms = self.plant.terms(t, q, v)
@@ -180,6 +182,8 @@ class Simulation:
         else:
             out = self._control(t, q, v, ref, omega_hat, record, terms)
         step = self.plant.step(t, q, v, out.tau, terms)
+        if track:
+            self._peaks.update(t, step.tau)
         dx = np.concatenate([self.model.configuration_rate(q, v), step.acceleration,
                              out.omega_rate])
         if record:
@@ -244,6 +248,7 @@ class Simulation:
         cols = {
             "t": (), "q": (self._nq,), "v": (self._nv,), "q_d": (n,), "v_d": (n,),
             "tau": (n,), "tau_cmd": (n,), "lyapunov": (),
+            "tau_peak": (n,), "tau_peak_t": (n,),  # step maxima since the last row (.peaks)
         }
         if self._np:
             cols["omega_hat"] = (self._np,)
@@ -268,6 +273,7 @@ class Simulation:
         logs["q_d"][row], logs["v_d"][row] = ref.q, ref.v
         logs["tau"][row], logs["tau_cmd"][row] = step.tau, out.tau
         logs["lyapunov"][row] = out.lyapunov
+        logs["tau_peak"][row], logs["tau_peak_t"][row] = self._peaks.flush()
         if self._np:
             logs["omega_hat"][row] = omega_hat
         if step.state is not None:
@@ -334,6 +340,7 @@ class Simulation:
         x = np.concatenate([self.q0, self.v0, self.omega0])
         row, status, message = 0, "ok", ""
         report_every = max(1, steps // 100)
+        self._peaks = StepPeaks(self.model.n_joints)
         start = time.perf_counter()
         t = 0.0
         # A run that overflows is caught by the divergence checks; NumPy's warnings would only
@@ -350,13 +357,14 @@ class Simulation:
                     self._held = self._control(t, q, v, self.trajectory(t), omega_hat, True,
                                                self.plant.terms(t, q, v))
                 # The first stage is also the logged sample; only logged steps pay for the
-                # record (and the adaptive laws' Lyapunov function).
+                # record (and the adaptive laws' Lyapunov function). Every step's first stage
+                # feeds the torque peaks (.peaks), the later stages do not.
                 if k % every == 0:
-                    k1, info = self._evaluate(t, x, record=True)
+                    k1, info = self._evaluate(t, x, record=True, track=True)
                     self._record(logs, row, t, x, info)
                     row += 1
                 else:
-                    k1 = self._evaluate(t, x)
+                    k1 = self._evaluate(t, x, track=True)
                 if k == steps:
                     break
                 x_new = stepper.step(t, x, k1)
@@ -376,6 +384,7 @@ class Simulation:
             status, message = "failed", f"failed at t = {t:.6g} s: {_describe(err)}"
         finally:
             self._held = None
+            self._peaks = None
             errstate.__exit__(None, None, None)
         if status != "ok":
             log.info(message)

@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 
+from .. import peaks
 from ..integrators import ExplicitRungeKutta, get_integrator
 from ..result import SimulationResult, run_info
 from ..trajectory import ConstantTrajectory, SinusoidTrajectory
@@ -134,12 +135,13 @@ class CompiledLoop:
                             ("ref", (3, n)), ("q_meas", nq), ("v_meas", nv), ("q_rate", nq),
                             ("tau_cmd", n), ("tau", n), ("law_out", n + p), ("hats", n_hats),
                             ("q_a", nv), ("rhs", nv), ("jac", (nv, nv)), ("w_lu", (nv, nv)),
-                            ("detail", 3)):
+                            ("detail", 3), ("peak", (2, n))):
             info["o_" + name] = layout.add(name, shape)
         values = {
             "rk_a": rk_a, "rk_b": np.array(rk_b), "rk_c": np.array(rk_c), "ros_c": ros_c,
             "traj": traj, "lower": model.lower_limits, "upper": model.upper_limits,
             "hat_nodes": hat_nodes, "x": np.concatenate([sim.q0, sim.v0, sim.omega0]),
+            "peak": np.stack([np.full(n, peaks.EMPTY), np.full(n, np.nan)]),
         }
         if plant.torque_limit is not None:
             values["limit"] = plant.torque_limit

@@ -129,11 +129,15 @@ def evaluate(sys, loop, t, x, k, stage, record, dx):
     law_out = buf[li.o_law_out : li.o_law_out + n + p]
     tau = buf[li.o_tau : li.o_tau + n]
     limit = buf[li.o_limit : li.o_limit + n]
+    peak = buf[li.o_peak : li.o_peak + 2 * n].reshape((2, n))
     for i in range(n):
         value = law_out[i]
         if li.has_limit:
             value = min(max(value, -limit[i]), limit[i])
         tau[i] = value
+        if stage == 0 and abs(value) > peak[0, i]:  # the step maxima of .peaks.StepPeaks
+            peak[0, i] = abs(value)
+            peak[1, i] = t
     pm = plant.info[0]
     rhs = buf[li.o_rhs : li.o_rhs + nv]
     q_a = buf[li.o_q_a : li.o_q_a + nv]
@@ -175,6 +179,12 @@ def record_into(plant, loop, t, x):
         row[li.c_tau + i] = tau[i]
         row[li.c_tau_cmd + i] = law_out[i]
     row[li.c_lyapunov] = buf[li.o_detail + 2]
+    peak = buf[li.o_peak : li.o_peak + 2 * n].reshape((2, n))
+    for i in range(n):
+        row[li.c_tau_peak + i] = peak[0, i]
+        row[li.c_tau_peak_t + i] = peak[1, i]
+        peak[0, i] = -1.0  # .peaks.EMPTY
+        peak[1, i] = np.nan
     for i in range(p):
         row[li.c_omega_hat + i] = x[nq + nv + i]
     loop.ints[ROWS] += 1

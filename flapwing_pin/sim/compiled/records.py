@@ -130,11 +130,13 @@ LOOP = np.dtype([
     ("o_q_meas", i8), ("o_v_meas", i8), ("o_q_rate", i8), ("o_tau_cmd", i8), ("o_tau", i8),
     ("o_law_out", i8), ("o_hats", i8), ("o_q_a", i8), ("o_rhs", i8), ("o_jac", i8),
     ("o_w_lu", i8), ("o_detail", i8),
+    ("o_peak", i8),  # (2, n) largest |τ| of the steps since the last row, and its time
     # first column of each series in the log matrix
     ("c_t", i8), ("c_q", i8), ("c_v", i8), ("c_q_d", i8), ("c_v_d", i8), ("c_tau", i8),
     ("c_tau_cmd", i8), ("c_lyapunov", i8), ("c_omega_hat", i8), ("c_alpha", i8),
     ("c_beta", i8), ("c_lift", i8), ("c_drag", i8), ("c_speed", i8), ("c_total_lift", i8),
-    ("c_total_drag", i8), ("c_lift_hat", i8), ("c_drag_hat", i8),
+    ("c_total_drag", i8), ("c_lift_hat", i8), ("c_drag_hat", i8), ("c_tau_peak", i8),
+    ("c_tau_peak_t", i8),
 ], align=True)
 
 # Entries of a loop's integer buffer (then the pivots of W's factorisation).
