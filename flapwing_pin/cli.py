@@ -1,7 +1,7 @@
 """The ``flapwing`` command line.
 
 Verbs: ``list``, ``info``, ``show``, ``run``, ``report``, ``sweep``, ``demo``, ``view``,
-``play``, ``export-html``. Every verb has ``--help``.
+``play``, ``export-html``, ``export-csv``. Every verb has ``--help`` and ``--quiet``.
 
 Exit status: 0 success; 1 a simulation diverged, failed or was interrupted by its own checks;
 2 bad input (one line on standard error, before any simulation work); 3 an internal error (the
@@ -47,18 +47,29 @@ def _positive_float(text: str) -> float:
     return value
 
 
+SUMMARY_HELP = (
+    "The summary table: status (ok, diverged, failed, interrupted); settling [s], the time "
+    "after which every joint's position and velocity errors stay within 5 %% of their largest "
+    "initial value; pos. error last 1 s / initial, the largest position error over the last "
+    "second as a percentage of the largest one at t = 0 ('—' for a run of 1 s or less); peak "
+    "|τ| per joint [N m], the largest applied torque over every integration step; steady lift "
+    "[N], the range of the total lift over the last 2 s; wall [s]; RTF, simulated over wall "
+    "time.")
+
+
 def _summary_table(rows) -> str:
-    header = ("experiment", "status", "settling [s]", "final err (pos)", "peak |τ| [N m]",
-              "steady lift [N]", "wall [s]", "RTF")
+    header = ("experiment", "status", "settling [s]", "pos. error last 1 s / initial",
+              "peak |τ| per joint [N m]", "steady lift [N]", "wall [s]", "RTF")
     lines = [header]
     for name, m in rows:
         settle = m.get("settling_time_s")
         ratio = m.get("final_error_ratio", {}).get("position")
         lift = m.get("steady_lift_N")
+        peaks = m["peak_torque_Nm"]["all"] or []
         lines.append((
             name, m["status"], "—" if settle is None else f"{settle:.3f}",
             "—" if ratio is None else f"{100 * ratio:.3g} %",
-            " ".join(f"{x:.3g}" for x in m["peak_torque_Nm"]["all"]),
+            " ".join(f"{x:.3g}" for x in peaks),
             "—" if lift is None else f"{lift[0]:.3g} … {lift[1]:.3g}",
             f"{m['wall_time_s']:.1f}",
             "—" if m.get("real_time_factor") is None else f"{m['real_time_factor']:.2f}",
@@ -70,6 +81,13 @@ def _summary_table(rows) -> str:
         if k == 0:
             out.append("  ".join("-" * w for w in widths))
     return "\n".join(out)
+
+
+def _say(args, *lines) -> None:
+    """Print notes and file listings, unless ``--quiet``."""
+    if not getattr(args, "quiet", False):
+        for line in lines:
+            print(line)
 
 
 # -- verbs ---------------------------------------------------------------------------------
@@ -164,18 +182,19 @@ def cmd_run(args) -> int:
         print(to_toml(cfg), end="")
         print(f"# dry run: {cfg.name} is valid; nothing was simulated or written")
         return 0
-    run = run_experiment(cfg, out_dir=out, progress=not args.quiet, html=args.html)
+    run = run_experiment(cfg, out_dir=out, progress=not args.quiet, html=args.html,
+                         refine_start=args.refine_start)
     print(_summary_table([(run.name, run.metrics)]))
     override = run.result.config.get("area_override")
-    if override is not None:
-        print(f"note: the experiment overrides the prototype's section areas "
-              f"{override['prototype']} with {override['used']} m² (aero.override_areas)")
+    if override is not None and override["prototype"] != override["used"]:
+        _say(args, f"note: the experiment overrides the prototype's section areas "
+                   f"{override['prototype']} with {override['used']} m² (aero.override_areas)")
     backend = run.result.info.get("backend", {})
     if backend.get("fallback"):
-        print(f"note: ran on the NumPy path: the compiled kernel does not cover "
-              f"{backend['fallback']}")
-    print(f"wrote {run.folder}/ (result.npz, result.json, metrics.json, "
-          f"{len(run.figures)} figures)")
+        _say(args, f"note: ran on the NumPy path: the compiled kernel does not cover "
+                   f"{backend['fallback']}")
+    _say(args, f"wrote {run.folder}/ (result.npz, result.json, metrics.json, "
+               f"{len(run.figures)} figures)")
     return _exit_status(run.result)
 
 
@@ -188,11 +207,14 @@ def _exit_status(result) -> int:
 
 
 def cmd_report(args) -> int:
-    """Run e1-e4 and the ruling variants; regenerate docs/reproduction.md and its figures."""
-    from .report import build_report
+    """Run e1-e4 and the ruling variants; write the reproduction page and its figures."""
+    from .report import build_report, check_docs_update
 
-    return build_report(out=Path(args.out), docs=Path(args.docs), duration=args.duration,
-                        quick=args.quick, reuse=args.reuse)
+    if args.update_docs:
+        check_docs_update(args.duration, args.quick)  # before any run
+    return build_report(out=Path(args.out), docs=Path(args.docs) if args.update_docs else None,
+                        duration=args.duration, quick=args.quick, reuse=args.reuse,
+                        quiet=args.quiet)
 
 
 def cmd_sweep(args) -> int:
@@ -208,7 +230,7 @@ def cmd_sweep(args) -> int:
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     print(f"{len(rows)} cases: " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())))
-    print(f"wrote {out / 'sweep.csv'} and {len(plots)} summary plots")
+    _say(args, f"wrote {out / 'sweep.csv'} and {len(plots)} summary plots")
     return 0
 
 
@@ -218,12 +240,24 @@ def cmd_demo(args) -> int:
 
     out = Path(args.out)
     overrides = [] if args.duration is None else [f"simulation.duration={args.duration}"]
-    run = run_experiment("e3", overrides, out_dir=out / "e3", html=True)
+    run = run_experiment("e3", overrides, out_dir=out / "e3", html=True,
+                         progress=not args.quiet)
     print(_summary_table([(run.name, run.metrics)]))
-    print(f"animation: {run.folder / 'animation.html'} (open it in a browser)")
-    print(f"wrote {run.folder}/: result.npz, result.json, metrics.json and "
-          f"{len(run.figures)} figures")
+    _say(args, f"animation: {run.folder / 'animation.html'} (open it in a browser)",
+         f"wrote {run.folder}/: result.npz, result.json, metrics.json and "
+         f"{len(run.figures)} figures")
     return _exit_status(run.result)
+
+
+def cmd_export_csv(args) -> int:
+    """Write a saved result's time series as one CSV table."""
+    from .sim.result import SimulationResult
+
+    folder = Path(args.result_dir)
+    result = SimulationResult.load(folder)
+    path = result.to_csv(Path(args.out) if args.out else folder / "series.csv")
+    _say(args, f"wrote {path} ({result.t.size} rows, {len(result.series)} series)")
+    return 0
 
 
 def cmd_view(args) -> int:
@@ -280,12 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run one experiment",
                        description="Run one experiment and save its result, metrics and "
-                                   "figures. The summary table: status (ok, diverged, failed, "
-                                   "interrupted); settling time [s] (5 %% band); final error, "
-                                   "the largest position error over the last second as a "
-                                   "percentage of the largest initial one; peak |τ| per joint "
-                                   "[N m]; steady lift, the range of the total lift over the "
-                                   "last 2 s [N]; wall time [s]; RTF, simulated over wall time.")
+                                   "figures. " + SUMMARY_HELP)
     p.add_argument("experiment", help=f"one of {experiments}, or a .toml path")
     p.add_argument("--out", help="output folder (default: out/<experiment>)")
     p.add_argument("--duration", type=_positive_float, help="simulated time [s]")
@@ -296,12 +325,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", action="store_true", help="also export animation.html")
     p.add_argument("--dry-run", action="store_true",
                    help="validate and print the resolved configuration; run nothing")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--refine-start", action="store_true",
+                   help="rerun the first 0.05 s at a 10 µs step for the torque peaks of the "
+                        "initial transient (as flapwing report does)")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("report", help="run e1-e4 and variants, regenerate docs/reproduction.md")
-    p.add_argument("--out", default="out/report", help="where runs go (default: %(default)s)")
-    p.add_argument("--docs", default="docs", help="docs folder (default: %(default)s)")
+    p = sub.add_parser("report", help="run e1-e4 and variants, write the reproduction page",
+                       description="Run e1-e4 and the ruling variants and write the "
+                                   "reproduction page (reproduction.md and its figures) into "
+                                   "--out. --update-docs writes docs/reproduction.md instead; "
+                                   "it refuses a shortened run (--duration, --quick) and a git "
+                                   "tree with uncommitted changes.")
+    p.add_argument("--out", default="out/report",
+                   help="where the runs and the page go (default: %(default)s)")
+    p.add_argument("--update-docs", action="store_true",
+                   help="write the page and its figures into --docs (full runs, clean tree)")
+    p.add_argument("--docs", default="docs",
+                   help="docs folder for --update-docs (default: %(default)s)")
     p.add_argument("--duration", type=_positive_float, default=None,
                    help="override every run's duration [s] (default: the files' 10 s)")
     p.add_argument("--quick", action="store_true", help="main runs only, no variants")
@@ -317,10 +357,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="address of an existing Dask scheduler")
     p.add_argument("--retry-failed", action="store_true",
                    help="when resuming, run again the cases that failed")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("demo", help="run e3 with figures, metrics and an HTML animation")
+    p = sub.add_parser("demo", help="run e3 with figures, metrics and an HTML animation",
+                       description="Run e3 end to end. " + SUMMARY_HELP)
     p.add_argument("--out", default="out", help="output folder (default: %(default)s)")
     p.add_argument("--duration", type=_positive_float, help="simulated time [s]")
     p.set_defaults(func=cmd_demo)
@@ -345,6 +385,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=_positive_float, default=1.0,
                    help="playback speed (default: %(default)s)")
     p.set_defaults(func=cmd_export_html)
+
+    p = sub.add_parser("export-csv", help="write a saved result's time series as CSV")
+    p.add_argument("result_dir", help="folder with result.json and result.npz")
+    p.add_argument("--out", help="CSV file (default: RESULT_DIR/series.csv)")
+    p.set_defaults(func=cmd_export_csv)
+
+    for verb in sub.choices.values():
+        verb.add_argument("-q", "--quiet", action="store_true",
+                          help="no progress bars, notes or warnings; results and errors only")
     return parser
 
 
@@ -352,7 +401,10 @@ def main(argv=None) -> int:
     """Entry point of the ``flapwing`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+    level = logging.INFO if args.verbose else logging.WARNING
+    if getattr(args, "quiet", False):
+        level = logging.ERROR
+    logging.basicConfig(level=level,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return args.func(args)

@@ -1,8 +1,12 @@
-"""``flapwing report``: run e1–e4 and the ruling variants, write docs/reproduction.md.
+"""``flapwing report``: run e1–e4 and the ruling variants, write the reproduction page.
 
-Every number in the report comes from the runs it makes; the thesis's numbers come from
-``shared/spec/thesis-digest.md`` §6 and are only compared with, never used to choose a setting.
-The "agree?" column applies the criterion stated in its row.
+Every number in the report comes from the runs it makes; the thesis's numbers are the outcomes
+its text states (docs/rulings.md lists them) and are only compared with, never used to choose a
+setting. The "agree?" column applies the criterion stated in its row: a strict bound of the
+thesis stays strict, and "within 15 %" applies only where the thesis gives a value.
+
+The page goes to ``--out`` (``out/report/reproduction.md``); ``--update-docs`` writes
+docs/reproduction.md instead, and only from a full run of a clean git tree.
 """
 
 from __future__ import annotations
@@ -16,18 +20,20 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ModelFileError
+from .errors import FlapwingValueError, ModelFileError
 from .runner import ExperimentRun, run_experiment
 from .schema import as_dict
 from .sim.experiment import load_experiment
-from .sim.result import SimulationResult, run_info
+from .sim.metrics import compute_metrics
+from .sim.result import SimulationResult, git_revision, run_info
 from .sim.store import atomic_write_text, json_text
 
 log = logging.getLogger(__name__)
 
-REL_TOL = 0.15  # numbers within 15 % count as agreeing (the thesis gives no uncertainty)
+REL_TOL = 0.15  # a value the thesis gives: within 15 % agrees (it states no uncertainty)
 
-# (name, overrides, what it changes) — each ruling of the digest and its alternative, on e3.
+# (name, overrides, what it changes) — each ruling (docs/rulings.md) and its alternative, on e3,
+# then diagnostics that are not rulings.
 VARIANTS = (
     ("e3_omega_3rad", ["trajectory.omega=3.0"],
      "ω = 3 rad/s instead of 2π·3 rad/s (the thesis writes \"ω = 3 Hz\")"),
@@ -37,6 +43,8 @@ VARIANTS = (
      "update dΩ̂/dt = G_Ω⁻¹ Yᵀσ (the derivation) instead of G_Ω Yᵀσ (the thesis's Table 3.1)"),
     ("e3_zero_ends", ['aero.basis.end_policy="zero"'],
      "hat basis falling to zero outside ±22.5° instead of clamping at the end nodes"),
+    ("e3_true_estimate", ["controller.initial_estimate_scale=1.0"],
+     "diagnostic, not a ruling: Ω̂(0) = Ω, so there is no coefficient left to learn"),
 )
 
 
@@ -52,6 +60,14 @@ def _close(ours, thesis, tol=REL_TOL):
     if ours is None:
         return False
     return abs(ours - thesis) <= tol * abs(thesis)
+
+
+def _pct(ratio) -> str:
+    return "—" if ratio is None else f"{100 * ratio:.3g} %"
+
+
+def _ms(seconds) -> str:
+    return "—" if seconds is None else f"t = {1e3 * seconds:.3g} ms"
 
 
 def _cell(text: str) -> str:
@@ -95,8 +111,7 @@ def _rows(runs) -> list[tuple]:
     upd = e1.metrics["params_updated"]["section2"]["L"]
     a_lo, a_hi = e1.metrics["alpha_range_deg"][1]
     rows.append(("E1", "α of body 2", "within about ±5.6°", f"{a_lo:.3g}° … {a_hi:.3g}°",
-                 _yes(max(abs(a_lo), abs(a_hi)) <= 5.625 * (1 + REL_TOL)),
-                 "|α| ≤ 5.625° (+15 %)"))
+                 _yes(max(abs(a_lo), abs(a_hi)) <= 5.625), "|α| ≤ 5.625° (one hat width)"))
     visited = sum(1 for k in range(9) if -22.5 + 5.625 * (k - 1) < a_hi
                   and -22.5 + 5.625 * (k + 1) > a_lo)
     rows.append(("E1", "only visited hats update", "yes",
@@ -115,17 +130,19 @@ def _rows(runs) -> list[tuple]:
                  _yes(th1_e2 > th1_e1), "E2 > E1"))
 
     m = e3.metrics
+    ratio = m["final_error_ratio"]["position"]
     rows.append(("E3", "errors converge", "yes",
-                 f"final error ratio {_fmt(100 * m['final_error_ratio']['position'], 3)} %",
-                 _yes(m["final_error_ratio"]["position"] < 0.01), "< 1 %"))
+                 f"last-second max |q̃| / initial max |q̃| = {_pct(ratio)}",
+                 _yes(ratio is not None and ratio < 0.01), "< 1 %"))
     settle = m["settling_time_s"]
-    rows.append(("E3", "5 % settling time, all joints", "< 2.985 s", _fmt(settle) + " s",
-                 _yes(settle is not None and settle < 2.985 * (1 + REL_TOL)),
-                 "< 2.985 s (+15 %)"))
-    peak = m["peak_torque_Nm"]["all"]
-    rows.append(("E3", "peak |τ2|", "3.852 N m", _fmt(peak[1]) + " N m",
+    rows.append(("E3", "5 % settling time, all transients", "< 2.985 s",
+                 f"{_fmt(settle)} s (positions {_fmt(m['settling_time_by_signal_s']['position'])}"
+                 f" s, velocities {_fmt(m['settling_time_by_signal_s']['velocity'])} s)",
+                 _yes(settle is not None and settle < 2.985), "< 2.985 s, strict"))
+    peak, when = m["peak_torque_Nm"]["all"], m["peak_torque_Nm"]["time_s"]
+    rows.append(("E3", "peak |τ2|", "3.852 N m", f"{_fmt(peak[1])} N m at {_ms(when[1])}",
                  _yes(_close(peak[1], 3.852)), "±15 %"))
-    rows.append(("E3", "peak |τ3|", "1.5 N m", _fmt(peak[2]) + " N m",
+    rows.append(("E3", "peak |τ3|", "1.5 N m", f"{_fmt(peak[2])} N m at {_ms(when[2])}",
                  _yes(_close(peak[2], 1.5)), "±15 %"))
     lift = m["steady_lift_N"]
     rows.append(("E3", "steady total lift range", "1.874 … 9.548 N", _fmt(lift) + " N",
@@ -133,18 +150,17 @@ def _rows(runs) -> list[tuple]:
     counts3, _ = _counts(m)
     rows.append(("E3", "parameters updated, bodies 2/3/4", "6 / 10 / 14",
                  " / ".join(map(str, counts3)), _yes(counts3 == [6, 10, 14]), "equal"))
-    after = m.get("error_ratio_after_5s", {})
-    rows.append(("E3", "error after 5 s, position", "< 0.7 %",
-                 _fmt(100 * after.get("position", math.nan), 3) + " %",
-                 _yes(after.get("position", 1.0) < 0.007), "< 0.7 %"))
-    rows.append(("E3", "error after 5 s, velocity", "< 0.1 %",
-                 _fmt(100 * after.get("velocity", math.nan), 3) + " %",
-                 _yes(after.get("velocity", 1.0) < 0.001), "< 0.1 %"))
+    after = m.get("error_ratio_after_5s") or {}
+    for key, bound in (("position", 0.007), ("velocity", 0.001)):
+        value = after.get(key)
+        rows.append(("E3", f"error after 5 s, {key}", f"< {100 * bound:g} %", _pct(value),
+                     _yes(value is not None and value < bound), f"< {100 * bound:g} %, strict"))
 
     m4 = e4.metrics
+    ratio4 = m4["final_error_ratio"]["position"]
     rows.append(("E4", "errors converge", "yes",
-                 f"final error ratio {_fmt(100 * m4['final_error_ratio']['position'], 3)} %",
-                 _yes(m4["final_error_ratio"]["position"] < 0.01), "< 1 %"))
+                 f"last-second max |q̃| / initial max |q̃| = {_pct(ratio4)}",
+                 _yes(ratio4 is not None and ratio4 < 0.01), "< 1 %"))
     ss3, ss4 = m["peak_torque_Nm"]["steady_state"], m4["peak_torque_Nm"]["steady_state"]
     tr3, tr4 = m["peak_torque_Nm"]["transient"], m4["peak_torque_Nm"]["transient"]
     rows.append(("E4", "steady-state torques smaller than Daedalus (E3)", "yes",
@@ -159,7 +175,9 @@ def _rows(runs) -> list[tuple]:
 def _variant_rows(base, variants):
     out = []
     keys = (("settling [s]", lambda m: m["settling_time_s"]),
-            ("final err (pos)", lambda m: m["final_error_ratio"]["position"]),
+            ("pos. error after 5 s [%]", lambda m: 100 * m["error_ratio_after_5s"]["position"]),
+            ("vel. error after 5 s [%]", lambda m: 100 * m["error_ratio_after_5s"]["velocity"]),
+            ("its largest joint", lambda m: f"θ{m['error_ratio_after_5s']['position_joint'] + 1}"),
             ("peak τ2 [N m]", lambda m: m["peak_torque_Nm"]["all"][1]),
             ("steady lift [N]", lambda m: m.get("steady_lift_N")),
             ("params 2/3/4", lambda m: "/".join(map(str, _counts(m)[0]))),
@@ -195,8 +213,12 @@ FIGURES = (("e1", "lift_vs_estimate", "E1: lift and estimated lift on body 2 (th
            ("e4", "control_effort", "E4: Larus control effort (Fig. 3.27)"))
 
 
-def _run_or_reuse(name, overrides, folder: Path, reuse: bool) -> ExperimentRun:
-    """A run from ``folder`` when ``reuse`` and its configuration is the one asked for."""
+def _run_or_reuse(name, overrides, folder: Path, reuse: bool, quiet: bool = False
+                  ) -> ExperimentRun:
+    """A run from ``folder`` when ``reuse`` and its configuration is the one asked for.
+
+    Every run refines its start (:func:`.sim.transient.refine_start`) for its torque peaks.
+    """
     if reuse and (folder / "metrics.json").is_file():
         try:
             result = SimulationResult.load(folder)
@@ -205,27 +227,59 @@ def _run_or_reuse(name, overrides, folder: Path, reuse: bool) -> ExperimentRun:
             log.warning("not reusing %s: %s", folder, err)
         else:
             wanted = as_dict(load_experiment(name, overrides))
-            if result.config.get("experiment") == json.loads(json_text(wanted)):
+            refined = str(metrics.get("peak_torque_Nm", {}).get("sampled", "")).startswith(
+                "the first")
+            if result.config.get("experiment") == json.loads(json_text(wanted)) and refined:
                 return ExperimentRun(name, folder, result, metrics,
                                      sorted(folder.glob("*.png")))
             log.warning("not reusing %s: it was run with other settings", folder)
-    return run_experiment(name, overrides, out_dir=folder)
+    return run_experiment(name, overrides, out_dir=folder, refine_start=True,
+                          progress=not quiet)
 
 
-def build_report(out: Path, docs: Path, duration=None, quick=False, reuse=False) -> int:
-    """Run everything, copy the figures to ``docs/figures/reproduction`` and write the page.
+def check_docs_update(duration=None, quick=False, repo: Path | None = None) -> None:
+    """Refuse to write docs/ from a shortened run or from a tree with uncommitted changes.
 
-    With ``reuse``, runs already in ``out`` (with their metrics) are read instead of rerun.
+    Raises
+    ------
+    FlapwingValueError
+        Naming what is refused and what to do instead.
     """
+    if duration is not None or quick:
+        given = "--duration" if duration is not None else "--quick"
+        raise FlapwingValueError(
+            f"--update-docs needs the full runs; {given} shortens them. Drop {given}, or "
+            "write the shortened report elsewhere with --out")
+    revision = git_revision(repo)
+    if revision is None:
+        raise FlapwingValueError("--update-docs needs a git checkout (to stamp the page with "
+                                 "its revision); none found")
+    if revision.endswith("-dirty"):
+        raise FlapwingValueError(
+            "--update-docs needs a clean git tree (the page is stamped with the revision it "
+            "was made from): commit or stash your changes first (git status lists them)")
+
+
+def build_report(out: Path, docs: Path | None = None, duration=None, quick=False,
+                 reuse=False, quiet=False) -> int:
+    """Run everything into ``out`` and write the page and its figures.
+
+    The page is ``out/reproduction.md`` with its figures in ``out/figures/reproduction``; with
+    ``docs`` (``--update-docs``) they go to ``docs`` instead. With ``reuse``, runs already in
+    ``out`` (with their metrics) are read instead of rerun.
+    """
+    if docs is not None:
+        check_docs_update(duration, quick)
+    target = Path(docs) if docs is not None else Path(out)
     extra = [] if duration is None else [f"simulation.duration={duration}"]
-    runs = {name: _run_or_reuse(name, extra, out / name, reuse)
+    runs = {name: _run_or_reuse(name, extra, out / name, reuse, quiet)
             for name in ("e1", "e2", "e3", "e4")}
     variants = []
     if not quick:
         for name, overrides, change in VARIANTS:
             variants.append((name, change, _run_or_reuse("e3", overrides + extra, out / name,
-                                                         reuse)))
-    fig_dir = docs / "figures" / "reproduction"
+                                                         reuse, quiet)))
+    fig_dir = target / "figures" / "reproduction"
     fig_dir.mkdir(parents=True, exist_ok=True)
     figure_lines = []
     for exp, fig, caption in FIGURES:
@@ -237,20 +291,25 @@ def build_report(out: Path, docs: Path, duration=None, quick=False, reuse=False)
     rows = _rows(runs)
     agree = sum(1 for r in rows if r[4] == "yes")
     info = run_info()
+    settings = runs["e3"].result.config["settings"]
+    shortened = (f" **Shortened: every run lasts {duration:g} s instead of its file's duration; "
+                 "this page is not the reproduction.**" if duration is not None else "")
     lines = [
         "# Reproduction of the thesis's numerical experiments",
         "",
-        "Generated by `flapwing report` — do not edit by hand; rerun it. "
+        "Generated by `flapwing report` — do not edit by hand; rerun it "
+        "(`flapwing report --update-docs` from a clean tree). "
         f"Generated {datetime.date.today().isoformat()} at revision "
         f"`{info['git_revision']}`, pin {info['versions']['pin']}, numpy "
-        f"{info['versions']['numpy']}.",
+        f"{info['versions']['numpy']}.{shortened}",
         "",
-        "Each experiment runs from its data file (`flapwing_pin/experiments/e1.toml` …) exactly "
-        "as the digest's §5 sets it, with the rulings below; nothing was adjusted to move a "
-        "number towards the thesis's. The thesis's values come from its text (digest §6); its "
-        "figures are not available to us, so only what its text states is compared. The "
-        f"criterion of each row is in its last column (numbers: within {int(REL_TOL * 100)} %, "
-        "since the thesis states no uncertainty).",
+        "Each experiment runs from its data file (`flapwing_pin/experiments/e1.toml` …) with "
+        "the settings the thesis states and our rulings where it is silent or ambiguous "
+        "([rulings.md](rulings.md)); nothing was adjusted to move a number towards the "
+        "thesis's. The thesis's values come from its text; its figures are not available to "
+        "us, so only what its text states is compared. The criterion of each row is in its "
+        "last column: a bound the thesis states stays strict, and a value the thesis gives "
+        f"agrees within {int(REL_TOL * 100)} % (it states no uncertainty).",
         "",
         f"**{agree} of {len(rows)} outcomes agree.**",
         "",
@@ -258,7 +317,12 @@ def build_report(out: Path, docs: Path, duration=None, quick=False, reuse=False)
         "|---|---|---|---|---|---|",
     ]
     lines += ["| " + " | ".join(_cell(c) for c in r) + " |" for r in rows]
-    lines += ["", "## Run summary", "", "| exp. | status | wall time [s] | real-time factor |",
+    lines += ["", "## How each quantity is measured", "", MEASURED.format(
+        dt=settings["dt"], log_dt=settings["log_dt"], integrator=settings["integrator"],
+        sampled=runs["e3"].metrics["peak_torque_Nm"]["sampled"],
+        coarse=_fmt(compute_metrics(runs["e3"].result)["peak_torque_Nm"]["all"][2]),
+        refined=_fmt(runs["e3"].metrics["peak_torque_Nm"]["all"][2]))]
+    lines += ["## Run summary", "", "| exp. | status | wall time [s] | real-time factor |",
               "|---|---|---|---|"]
     for name, run in runs.items():
         m = run.metrics
@@ -266,18 +330,50 @@ def build_report(out: Path, docs: Path, duration=None, quick=False, reuse=False)
                      f"{_fmt(m['real_time_factor'], 3)} |")
     if variants:
         lines += ["", "## What each ruling changes (measured on e3)", "",
-                  "Each row reruns e3 with one ruling replaced by its alternative.", ""]
+                  "Each row reruns e3 with one ruling replaced by its alternative; the last "
+                  "row is a diagnostic. Error ratios after 5 s are the largest |error| over "
+                  "t ≥ 5 s divided by the largest initial |error|; \"its largest joint\" is "
+                  "the joint of that position error.", ""]
         lines += _variant_rows(runs["e3"], variants)
+        lines += ["", RESIDUAL]
     lines += ["", "## Figures", ""] + figure_lines
     lines += ["", "## Notes", "", NOTES]
-    atomic_write_text(docs / "reproduction.md", "\n".join(lines) + "\n")
-    print(f"wrote {docs / 'reproduction.md'} ({agree}/{len(rows)} outcomes agree)")
+    page = target / "reproduction.md"
+    atomic_write_text(page, "\n".join(lines) + "\n")
+    if not quiet:
+        print(f"wrote {page} ({agree}/{len(rows)} outcomes agree)")
     return 0
+
+
+MEASURED = """\
+- **Time series** (errors, lift, α, Ω̂) are the runs' logged samples: integrator {integrator}
+  at dt = {dt} s, logged every {log_dt} s.
+- **Peak torques** are the largest |τ_j| of the applied torque over every integration step, not
+  over the log; the first 0.05 s, where e1–e4's fast transient lies, are run again at a 10 µs
+  step and their peaks taken from that run (e3: {sampled}). From the 1 ms steps alone e3's
+  peak |τ3| would read {coarse} N m instead of {refined} N m. tests/test_transient.py checks
+  the refined peaks against a 1 µs RK4 run to 2 %. The time of each peak is given.
+- **Settling time**: the first time after which every joint's |q̃| stays within 5 % of the
+  largest initial |q̃| *and* every |q̃̇| within 5 % of the largest initial |q̃̇| (the thesis reads
+  both its position and its velocity plots); the page gives both.
+- **Error ratios**: the largest |q̃| (or |q̃̇|) over all joints in a window (the last second, or
+  t ≥ 5 s) divided by the largest at t = 0.
+- **Steady total lift range**: min and max of Σ L_i over the last 2 s.
+"""
+
+RESIDUAL = """\
+**The residual after 5 s.** With the rulings, e3's position error after 5 s is mostly on θ3 and
+decays slowly: the lift coefficients of body 3's section are still being learned, and until
+they are, the missing lift acts on joint 3 as an unmodelled load. Started from the true
+coefficients (Ω̂(0) = Ω, the last row) the law has nothing to learn and the residual vanishes.
+So the two "error after 5 s" rows and the settling row fail for one reason: adaptation speed,
+not a wrong model or controller.
+"""
 
 
 NOTES = """\
 - **Update law.** e3 and e4 use dΩ̂/dt = G_Ω Yᵀσ, the update of the function the thesis's
-  Table 3.1 documents as its dissipative simulation. The derivation (digest §4) writes G_Ω⁻¹; the
+  Table 3.1 documents as its dissipative simulation. The derivation (rulings.md) writes G_Ω⁻¹; the
   two are the same law with adaptation gains differing by G_Ω² = 2500, and each has its Lyapunov
   function (docs/controllers.md). The library's default is the derivation's form; the variant
   table shows what it does on e3.

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import logging
-import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ._progress import progress_bar
+from .sim import transient
 from .sim.experiment import build_simulation, load_experiment
 from .sim.flight import flight_metrics
 from .sim.metrics import compute_metrics, write_metrics
@@ -29,30 +29,38 @@ class ExperimentRun:
 
 
 class ProgressBar:
-    """A one-line text progress bar with an ETA, on a stream (standard error by default)."""
+    """A progress callback ``bar(fraction)`` drawn by tqdm on standard error.
 
-    def __init__(self, label: str, stream=None, width: int = 30):
-        self.label, self.stream, self.width = label, stream or sys.stderr, width
-        self.start = time.perf_counter()
+    tqdm draws it only on a terminal: redirected output (a log file, a pipe) gets no bar and
+    no carriage returns. :meth:`close` ends the line; a bar at 100 % closes itself.
+    """
+
+    TOTAL = 1000  # the bar's units: thousandths of the run
+    FORMAT = "{desc} {percentage:5.1f}%|{bar}| {elapsed}<{remaining}"
+
+    def __init__(self, label: str, enabled: bool = True):
+        self._bar = progress_bar(self.TOTAL, label, enabled, bar_format=self.FORMAT)
 
     def __call__(self, fraction: float) -> None:
-        """Redraw the bar at ``fraction`` (0 to 1) done."""
-        elapsed = time.perf_counter() - self.start
-        eta = elapsed * (1 - fraction) / fraction if fraction > 0 else float("nan")
-        filled = int(self.width * fraction)
-        bar = "#" * filled + "-" * (self.width - filled)
-        self.stream.write(f"\r{self.label} [{bar}] {100 * fraction:5.1f}% "
-                          f"elapsed {elapsed:6.1f} s  eta {eta:6.1f} s")
-        if fraction >= 1.0:
-            self.stream.write("\n")
-        self.stream.flush()
+        """Move the bar to ``fraction`` (0 to 1) done."""
+        target = int(round(self.TOTAL * min(max(fraction, 0.0), 1.0)))
+        if target > self._bar.n:
+            self._bar.update(target - self._bar.n)
+        if target >= self.TOTAL:
+            self.close()
+
+    def close(self) -> None:
+        """End the bar's line (a run that stopped early leaves it where it stopped)."""
+        self._bar.close()
 
 
 def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
-                   figures=True, html=False) -> ExperimentRun:
+                   figures=True, html=False, refine_start=False) -> ExperimentRun:
     """Simulate an experiment and write its folder: result, metrics, figures (and animation).
 
-    ``out_dir`` defaults to ``out/<name>``. The folder is written whole or not at all
+    ``out_dir`` defaults to ``out/<name>``. With ``refine_start`` the first 0.05 s are run
+    again at a 10 µs step (:func:`.sim.transient.refine_start`) and the torque peaks of those
+    seconds taken from that run. The folder is written whole or not at all
     (:mod:`.sim.store`): an earlier result there is replaced in one step, together with its
     figures; a folder holding anything else is refused before the run. A run that diverges or
     fails is saved too (its status and message, the series up to the fault, its figures).
@@ -62,22 +70,26 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
     folder = Path(out_dir) if out_dir is not None else Path("out") / name
     check_writable_folder(folder)
     sim = build_simulation(cfg)
-    bar = ProgressBar(name) if progress else None
-    result = sim.run(progress=bar)
-    if bar is not None and result.status != "ok":
-        sys.stderr.write("\n")
+    bar = ProgressBar(name, enabled=progress)
+    try:
+        result = sim.run(progress=bar)
+    finally:
+        bar.close()
+    start = None
+    if refine_start and result.t.size > 1:
+        start = transient.refine_start(sim)
     layout = getattr(sim.controller, "aero", None)
     layout = layout.layout if layout is not None else None
     extra_metrics = {}
     if sim.model.spec is not None and sim.model.spec.base == "floating" and result.t.size > 1:
         extra_metrics, extra_series = flight_metrics(sim, result)
         result.series.update(extra_series)
-    metrics = compute_metrics(result, layout)
+    metrics = compute_metrics(result, layout, start=start)
     metrics.update(extra_metrics)
     with ResultFolder(folder) as out:
         write_metrics(metrics, out.path)
         paths = []
-        if figures and result.t.size > 1:
+        if figures and result.t.size > 0:  # a run stopped at its first step too
             from .plots import plot_result  # matplotlib: imported when figures are drawn
 
             names = [s.name for s in sim.plant.aero.sections] if sim.plant.aero else None

@@ -33,7 +33,6 @@ import itertools
 import json
 import logging
 import math
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +42,7 @@ import numpy as np
 from pydantic import Discriminator, Tag
 from pydantic.dataclasses import dataclass as schema
 
+from ._progress import progress_bar
 from ._toml import read_toml
 from .errors import FlapwingError, FlapwingValueError, ModelFileError
 from .schema import NAME_PATTERN, STRICT, Integer, Number, Positive, Text, setting, validate
@@ -322,28 +322,6 @@ def _cell(value):
     return value
 
 
-class _Progress:
-    def __init__(self, total: int, done: int, enabled: bool):
-        self.total, self.done, self.enabled = total, done, enabled
-        self.start, self.first = time.perf_counter(), done
-
-    def step(self, status: str) -> None:
-        self.done += 1
-        if not self.enabled:
-            return
-        elapsed = time.perf_counter() - self.start
-        rate = (self.done - self.first) / elapsed if elapsed > 0 else 0.0
-        eta = (self.total - self.done) / rate if rate > 0 else float("nan")
-        width = 30
-        filled = int(width * self.done / max(self.total, 1))
-        sys.stderr.write(f"\rsweep [{'#' * filled}{'-' * (width - filled)}] {self.done}/"
-                         f"{self.total} cases  last: {status:<8} elapsed {elapsed:6.1f} s  "
-                         f"eta {eta:6.1f} s")
-        if self.done >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
 RECORDS = "cases"  # one JSON record per finished case: the sweep's ground truth
 STATE = "sweep.json"
 
@@ -434,8 +412,9 @@ def run_sweep(cfg: dict, out_dir, workers: int = 2, scheduler: str | None = None
     if stop_after is not None:
         todo = todo[:stop_after]
     write_table(out / TABLE, list(rows.values()))
-    bar = _Progress(len(rows) + len(todo) - sum(c.case_id in rows for c in todo),
-                    len(rows) - sum(c.case_id in rows for c in todo), progress)
+    bar = progress_bar(len(rows) + len(todo) - sum(c.case_id in rows for c in todo), "sweep",
+                       progress, unit="case",
+                       initial=len(rows) - sum(c.case_id in rows for c in todo))
     base, common = cfg["base"], list(cfg.get("set", []))
 
     def finish(row):
@@ -443,13 +422,17 @@ def run_sweep(cfg: dict, out_dir, workers: int = 2, scheduler: str | None = None
                           json.dumps(row, default=str))
         rows[row["case_id"]] = row
         write_table(out / TABLE, list(rows.values()))
-        bar.step(row["status"])
+        bar.set_postfix_str(f"last: {row['status']}", refresh=False)
+        bar.update(1)
 
-    if scheduler is None and workers == 0:
-        for case in todo:
-            finish(run_case(base, common, case))
-    elif todo:
-        _run_dask(base, common, todo, finish, workers, scheduler)
+    try:
+        if scheduler is None and workers == 0:
+            for case in todo:
+                finish(run_case(base, common, case))
+        elif todo:
+            _run_dask(base, common, todo, finish, workers, scheduler)
+    finally:
+        bar.close()
     # The table on disk is the result: return it as a reader would see it.
     return read_table(out / TABLE)
 

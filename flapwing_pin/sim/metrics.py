@@ -146,6 +146,8 @@ def compute_metrics(result: SimulationResult, layout=None,
         out["error_ratio_after_5s"] = {
             "position": _json_float(np.abs(q_err[after5]).max() / q0) if q0 else None,
             "velocity": _json_float(np.abs(v_err[after5]).max() / v0) if v0 else None,
+            # the joint (0-based) whose position error is the largest there
+            "position_joint": int(np.argmax(np.abs(q_err[after5]).max(axis=0))),
         }
     lyap = result["lyapunov"]
     if np.all(np.isfinite(lyap)) and lyap.size > 1:

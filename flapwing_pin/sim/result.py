@@ -7,6 +7,7 @@ folder). The folder is written whole or not at all and verified when read (:mod:
 
 from __future__ import annotations
 
+import io
 import platform
 import subprocess
 from dataclasses import dataclass, field
@@ -15,8 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FlapwingValueError
-from .store import ResultFolder, check_writable_folder, json_text, verify
+from ..errors import FlapwingValueError, ModelFileError
+from .store import (
+    ResultFolder,
+    atomic_write_text,
+    check_writable_folder,
+    json_text,
+    verify,
+)
 
 # ok: ran to the end; diverged: left its valid region (NaN, velocity bound, joint limits);
 # failed: an error stopped it (the message says which); interrupted: Ctrl-C.
@@ -94,6 +101,28 @@ class SimulationResult:
         return plot_result(self, folder, section_names=self.config.get("section_names") or None,
                            layout=self.layout())
 
+    def to_csv(self, path) -> Path:
+        """Write the time series to a CSV file, whole or not at all; returns its path.
+
+        One row per logged sample, one column per entry: ``t``, then ``name[i]`` for the
+        ``i``-th entry of a series (``q[0]``, ``tau[3]``), or ``name`` for a scalar series.
+        Numbers are written with 17 significant digits, so :func:`read_csv` gives back the
+        same floats.
+        """
+        columns, names = [], []
+        for name in ["t"] + sorted(k for k in self.series if k != "t"):
+            data = np.asarray(self.series[name], dtype=float)
+            flat = data.reshape(data.shape[0], -1)
+            columns.append(flat)
+            names += ([name] if data.ndim == 1 else
+                      [f"{name}[{i}]" for i in range(flat.shape[1])])
+        buf = io.StringIO()
+        np.savetxt(buf, np.hstack(columns), delimiter=",", fmt="%.17g",
+                   header=",".join(names), comments="")
+        path = Path(path)
+        atomic_write_text(path, buf.getvalue())
+        return path
+
     def record(self) -> dict:
         """Everything but the series, as ``result.json`` holds it (without the manifest)."""
         return {"status": self.status, "message": self.message,
@@ -131,6 +160,35 @@ class SimulationResult:
                    info=meta.get("info", {}))
 
 
+def read_csv(path) -> dict:
+    """The series of a CSV file written by :meth:`SimulationResult.to_csv`.
+
+    Raises
+    ------
+    ModelFileError
+        A file that is not such a table (the message says what is wrong).
+    """
+    path = Path(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            header = fh.readline().strip().split(",")
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as err:
+        raise ModelFileError(f"{path}: not a series table written by to_csv ({err})") from err
+    if data.shape[1] != len(header) or header[0] != "t":
+        raise ModelFileError(f"{path}: {len(header)} column names for {data.shape[1]} columns, "
+                             "or no time column first")
+    series, width = {}, {}
+    for name in header:
+        base = name.split("[", 1)[0]
+        width[base] = width.get(base, 0) + 1 if "[" in name else 0
+    col = 0
+    for base, count in width.items():
+        series[base] = data[:, col] if count == 0 else data[:, col : col + count]
+        col += max(count, 1)
+    return series
+
+
 def run_info() -> dict:
     """Package and dependency versions, Python, platform and the git revision (if any)."""
     versions = {}
@@ -140,11 +198,16 @@ def run_info() -> dict:
         except metadata.PackageNotFoundError:
             versions[dist] = None
     return {"versions": versions, "python": platform.python_version(),
-            "platform": platform.platform(), "git_revision": _git_revision()}
+            "platform": platform.platform(), "git_revision": git_revision()}
 
 
-def _git_revision():
-    here = Path(__file__).resolve().parent
+def git_revision(folder=None):
+    """The git revision of ``folder`` (default: the package's), or ``None`` outside a checkout.
+
+    ``git rev-parse HEAD``, with ``-dirty`` appended when ``git status --porcelain`` lists
+    changes.
+    """
+    here = Path(folder) if folder is not None else Path(__file__).resolve().parent
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
                              text=True, timeout=5, check=False)
