@@ -9,7 +9,7 @@ with ``g = ∂V/∂q`` and ``C q̇ + g = nonlinear_effects``; the thesis writes 
 
 Mimic joints (Larus's four-bar, Icarus's coupled wing joints) are holonomic constraints
 ``q_full = G q + c`` with a constant ``G``. Pinocchio's mimic support is silently wrong for the
-Coriolis matrix (shared/spec/pinocchio-notes.md), so every quantity here is computed on the model
+Coriolis matrix (docs/rulings.md F1), so every quantity here is computed on the model
 loaded *without* mimics, where all of Pinocchio's algorithms are exact, and projected::
 
     M = Gᵀ M_full G,   C = Gᵀ C_full(q_full, G q̇) G,   g = Gᵀ g_full,   J = J_full G.

@@ -335,7 +335,7 @@ def build_report(out: Path, docs: Path | None = None, duration=None, quick=False
                   "t ≥ 5 s divided by the largest initial |error|; \"its largest joint\" is "
                   "the joint of that position error.", ""]
         lines += _variant_rows(runs["e3"], variants)
-        lines += ["", RESIDUAL]
+        lines += ["", _residual(runs["e3"], variants)]
     lines += ["", "## Figures", ""] + figure_lines
     lines += ["", "## Notes", "", NOTES]
     page = target / "reproduction.md"
@@ -361,13 +361,39 @@ MEASURED = """\
 - **Steady total lift range**: min and max of Σ L_i over the last 2 s.
 """
 
-RESIDUAL = """\
-**The residual after 5 s.** With the rulings, e3's position error after 5 s is mostly on θ3 and
-decays slowly: the lift coefficients of body 3's section are still being learned, and until
-they are, the missing lift acts on joint 3 as an unmodelled load. Started from the true
-coefficients (Ω̂(0) = Ω, the last row) the law has nothing to learn and the residual vanishes.
-So the two "error after 5 s" rows and the settling row fail for one reason: adaptation speed,
-not a wrong model or controller.
+def _tail(run, joint: int, since: float):
+    """Largest |q̃_joint| over ``t ≥ since`` as a fraction of the largest initial |q̃|."""
+    r = run.result
+    n = r["q_d"].shape[1]
+    err = r["q"][:, -n:] - r["q_d"]
+    late = r.t >= since
+    if not late.any():
+        return None
+    return float(np.abs(err[late, joint]).max() / np.abs(err[0]).max())
+
+
+def _residual(base, variants) -> str:
+    """What sets e3's error after 5 s, from the rulings' run and the Ω̂(0) = Ω diagnostic."""
+    true = dict((name, run) for name, _, run in variants).get("e3_true_estimate")
+    after = base.metrics.get("error_ratio_after_5s")
+    if true is None or after is None:
+        return ""
+    j = after["position_joint"]
+    lam = float(np.asarray(base.result.config["controller"]["Lambda"])[j, j])
+    cells = {key: (_pct(_tail(base, j, since)), _pct(_tail(true, j, since)))
+             for key, since in (("5", 5.0), ("8", 8.0))}
+    return f"""\
+**The residual after 5 s.** e3's largest position error after 5 s is on θ{j + 1}. Two things set
+it. First, the law's sliding variable σ = q̃̇ + Λ q̃ with Λ_{j + 1}{j + 1} = {_fmt(lam)}: once σ ≈ 0,
+q̃ decays as e^(−Λt), which alone leaves e^(−5Λ) = {100 * math.exp(-5 * lam):.3g} % of the initial
+error at 5 s and gives a 5 % settling time of ln 20 / Λ = {math.log(20) / lam:.4g} s, at the edge
+of the thesis's "< 0.7 %" and beyond its strict "< 2.985 s". Second, the lift on joint {j + 1} still
+being learned: from Ω̂(0) = 0.9 Ω the largest |θ̃{j + 1}| over t ≥ 5 s is {cells["5"][0]} and over
+t ≥ 8 s {cells["8"][0]} of the initial error; started from the true coefficients (Ω̂(0) = Ω, the
+diagnostic row) it is {cells["5"][1]} and {cells["8"][1]}, against
+{100 * math.exp(-5 * lam):.3g} % and {100 * math.exp(-8 * lam):.3g} % for the decay e^(−Λt) alone.
+Learning adds most of the slowly decaying part of the residual; the rest is the e^(−Λt) decay
+the law is designed with, and that alone already misses the strict settling bound.
 """
 
 

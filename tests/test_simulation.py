@@ -41,7 +41,7 @@ def test_experiments_run_end_to_end(name, tmp_path):
         assert "params_updated" in metrics and "lyapunov_max_increase" in metrics
 
 
-def test_experiment_files_follow_the_digest():
+def test_experiment_files_follow_the_rulings():
     e1, e2, e3, e4 = (load_experiment(n) for n in ("e1", "e2", "e3", "e4"))
     assert e1.aero.override_areas == (0.0, 1.0, 0.0, 0.0) and e1.controller.gamma == 1000.0
     assert e2.aero.override_areas == (0.0, 0.25, 0.1, 0.05) and e2.controller.gamma == 100.0

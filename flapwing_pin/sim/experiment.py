@@ -58,7 +58,7 @@ from .trajectory import SinusoidTrajectory, thesis_flapping
 
 EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
 # The link-to-B rotation the thesis prints for every Daedalus section (Section 3.3.2), read as
-# v_B = R v_link. With the digest's conventions it gives β = ±90° at rest in the wind
+# v_B = R v_link. With the conventions of docs/rulings.md R9 it gives β = ±90° at rest in the wind
 # (docs/aero.md); offered only to measure what the ruling changes.
 THESIS_LITERAL_B = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 

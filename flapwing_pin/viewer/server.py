@@ -2,7 +2,7 @@
 
 meshcat's own server (``python -m meshcat.servers.zmqserver``, which ``meshcat.Visualizer()``
 starts) puts ``127.0.0.1`` in its URL but binds its web port on every interface
-(shared/spec/pinocchio-notes.md). :class:`LoopbackBridge` is meshcat's bridge with the web
+(docs/rulings.md F4). :class:`LoopbackBridge` is meshcat's bridge with the web
 port bound to ``127.0.0.1`` as well as the ZeroMQ port; :func:`start_server` runs it in a child
 process (``python -m flapwing_pin.viewer``) and :class:`ServerProcess` stops it.
 """
