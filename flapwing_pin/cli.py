@@ -225,7 +225,7 @@ def cmd_sweep(args) -> int:
     out = Path(args.out) if args.out else Path("out") / f"sweep_{cfg['name']}"
     rows = run_sweep(cfg, out, workers=args.workers, scheduler=args.scheduler,
                      progress=not args.quiet, retry_failed=args.retry_failed)
-    plots = summary_plots(rows, swept_keys(cfg), out)
+    plots = summary_plots(rows, swept_keys(cfg), out, name=f"sweep {cfg['name']}")
     counts = {}
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1

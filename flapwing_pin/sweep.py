@@ -33,6 +33,7 @@ import itertools
 import json
 import logging
 import math
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,7 +46,17 @@ from pydantic.dataclasses import dataclass as schema
 from ._progress import progress_bar
 from ._toml import read_toml
 from .errors import FlapwingError, FlapwingValueError, ModelFileError
-from .schema import NAME_PATTERN, STRICT, Integer, Number, Positive, Text, setting, validate
+from .schema import (
+    NAME_PATTERN,
+    STRICT,
+    Integer,
+    Number,
+    Positive,
+    Text,
+    schema_rows,
+    setting,
+    validate,
+)
 from .sim.experiment import build_simulation, load_experiment
 from .sim.metrics import compute_metrics
 from .sim.store import atomic_write_text, writable_folder
@@ -472,14 +483,38 @@ def _run_dask(base, common, todo, finish, workers, scheduler):
             cluster.close()
 
 
+# Sweep table columns a plot can show: (quantity, unit).
+METRIC_LABELS = {
+    "final_error_position": ("position error, last 1 s / initial", "–"),
+    "final_error_velocity": ("velocity error, last 1 s / initial", "–"),
+    "settling_time_s": ("5 % settling time", "s"),
+    "peak_torque_Nm": ("peak |τ| over the joints", "N m"),
+    "max_applied_torque_Nm": ("largest applied |τ|", "N m"),
+    "lyapunov_max_increase": ("largest increase of V", "law's units"),
+}
+
+
+def key_label(key: str) -> str:
+    """An experiment key as a plot label: its schema doc and unit, e.g. ``gust amplitude [m/s]``.
+
+    A key the schema does not document keeps its name; a quantity without a unit gets ``[–]``.
+    """
+    from .sim.config import ExperimentConfig
+
+    for row_key, _, _, unit, doc in schema_rows(ExperimentConfig):
+        if re.sub(r"\{[^}]*\}", "", row_key) == key and doc:
+            return f"{doc.split(';', 1)[0]} ({key}) [{unit or '–'}]"
+    return f"{key} [–]"
+
+
 def summary_plots(rows: list[dict], keys: list[str], folder,
-                  metric: str = "final_error_position") -> list[Path]:
+                  metric: str = "final_error_position", name: str = "sweep") -> list[Path]:
     """Per swept parameter: success rate and the distribution of ``metric`` (PNG files)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from .plots import _figure, save_figure, style_context
 
     folder = Path(folder)
     paths = []
+    quantity, unit = METRIC_LABELS.get(metric, (metric, "–"))
     for key in keys:
         if key.rsplit(".", 1)[-1] == "seed":  # a seed is not a quantity to plot against
             continue
@@ -487,38 +522,35 @@ def summary_plots(rows: list[dict], keys: list[str], folder,
         values = [r.get(col) for r in rows if r.get(col) is not None]
         if not values or not all(isinstance(v, (int, float)) for v in values):
             continue
-        fig = Figure(figsize=(8.0, 3.2), dpi=110, layout="constrained")
-        FigureCanvasAgg(fig)
-        ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
-        levels = sorted(set(values))
-        if len(levels) > 8:
-            edges = np.linspace(min(levels), max(levels), 7)
-            centers = 0.5 * (edges[:-1] + edges[1:])
-            groups = [[r for r in rows if r.get(col) is not None
-                       and lo <= r[col] <= hi] for lo, hi in zip(edges[:-1], edges[1:],
-                                                                  strict=True)]
-        else:
-            centers = levels
-            groups = [[r for r in rows if r.get(col) == v] for v in levels]
-        rate = [np.mean([r["status"] == "ok" for r in g]) if g else np.nan for g in groups]
-        ax1.plot(centers, rate, marker="o")
-        ax1.set_ylim(-0.05, 1.05)
-        ax1.set_xlabel(key)
-        ax1.set_ylabel("success rate")
-        ax1.grid(alpha=0.3)
-        ok = [r for r in rows if r["status"] == "ok" and r.get(metric) is not None
-              and r.get(col) is not None]
-        ax2.scatter([r[col] for r in ok], [r[metric] for r in ok], s=12)
-        ax2.set_xlabel(key)
-        ax2.set_ylabel(metric)
-        if ok and min(r[metric] for r in ok) > 0:
-            ax2.set_yscale("log")
-        ax2.grid(alpha=0.3)
-        fig.suptitle(f"Sweep: {key}")
-        safe = key.replace(".", "_")
-        path = folder / f"sweep_{safe}.png"
-        fig.savefig(path)
-        paths.append(path)
+        label = key_label(key)
+        with style_context():
+            fig, axes = _figure(cols=2, height=2.8)
+            ax1, ax2 = axes[0]
+            levels = sorted(set(values))
+            if len(levels) > 8:
+                edges = np.linspace(min(levels), max(levels), 7)
+                centers = 0.5 * (edges[:-1] + edges[1:])
+                groups = [[r for r in rows if r.get(col) is not None
+                           and lo <= r[col] <= hi] for lo, hi in zip(edges[:-1], edges[1:],
+                                                                      strict=True)]
+            else:
+                centers = levels
+                groups = [[r for r in rows if r.get(col) == v] for v in levels]
+            rate = [np.mean([r["status"] == "ok" for r in g]) if g else np.nan for g in groups]
+            ax1.plot(centers, rate, marker="o")
+            ax1.set_ylim(-0.05, 1.05)
+            ax1.set_xlabel(label)
+            ax1.set_ylabel("runs that finished ok [fraction]")
+            ok = [r for r in rows if r["status"] == "ok" and r.get(metric) is not None
+                  and r.get(col) is not None]
+            ax2.scatter([r[col] for r in ok], [r[metric] for r in ok], s=12)
+            ax2.set_xlabel(label)
+            ax2.set_ylabel(f"{quantity} [{unit}]")
+            if ok and min(r[metric] for r in ok) > 0:
+                ax2.set_yscale("log")
+            fig.suptitle(f"{name}: {label.split(' [', 1)[0]}")
+            safe = key.replace(".", "_")
+            paths.append(save_figure(fig, folder / f"sweep_{safe}.png"))
     return paths
 
 

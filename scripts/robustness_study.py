@@ -71,7 +71,7 @@ def main(argv=None) -> int:
         out = Path(args.out) / name
         rows = run_sweep(cfg, out, workers=args.workers, progress=True)
         keys = swept_keys(cfg)
-        plots = summary_plots(rows, keys, out)
+        plots = summary_plots(rows, keys, out, name=f"robustness {name}")
         lines += [f"### {name} (`flapwing sweep flapwing_pin/sweeps/{path.name}`)", ""]
         lines += _table(rows, keys) + [""]
         for p in plots:

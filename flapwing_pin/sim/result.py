@@ -86,20 +86,24 @@ class SimulationResult:
         layout = OmegaLayout(tuple(aero["sections"]), basis)
         return layout if layout.size == self.series["omega_hat"].shape[1] else None
 
-    def metrics(self) -> dict:
-        """The run's metrics (docs/simulation.md §7), as ``flapwing run`` writes them."""
+    def metrics(self, start: SimulationResult | None = None) -> dict:
+        """The run's metrics (docs/simulation.md §7), as ``flapwing run`` writes them.
+
+        ``start``: the run's first seconds at a finer step (:func:`.transient.refine_start`),
+        for the torque peaks of its initial transient.
+        """
         from .metrics import compute_metrics
 
-        return compute_metrics(self, self.layout())
+        return compute_metrics(self, self.layout(), start=start)
 
-    def plot(self, folder) -> list:
-        """Write the run's figures into ``folder``; returns their paths."""
+    def plot(self, folder, formats=("png",)) -> list:
+        """Write the run's figures into ``folder`` (``formats``: png, svg); returns the paths."""
         from ..plots import plot_result
 
         folder = check_writable_folder(folder)
         folder.mkdir(parents=True, exist_ok=True)
         return plot_result(self, folder, section_names=self.config.get("section_names") or None,
-                           layout=self.layout())
+                           layout=self.layout(), formats=formats)
 
     def to_csv(self, path) -> Path:
         """Write the time series to a CSV file, whole or not at all; returns its path.
