@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -28,6 +29,7 @@ from flapwing_pin.aero import (
     HatBasis,
     stall_coefficients,
 )
+from flapwing_pin.plots import style_context
 from flapwing_pin.urdfgen import ac_frame_name, chain_base_name, dh_frame_name
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
@@ -267,7 +269,7 @@ def _coefficient_curve(omega, symbol: str, title: str, path: Path) -> Path:
     nodes = HatBasis.thesis().nodes
     ax.plot(np.degrees(nodes), omega, "o", color="tab:red", ms=5, zorder=5,
             label="node values $Ω_k$ at $α_k$")
-    ax.set_ylabel(f"${symbol}$")
+    ax.set_ylabel(f"coefficient ${symbol}$ [–]")
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=7.5, loc="best")
     fig.tight_layout()
@@ -290,7 +292,7 @@ def lift_basis_figure(path: Path) -> Path:
                 label=f"$Ω_{{{k + 1}}} φ_{{{k + 1}}}$, $α_{{{k + 1}}}$ = "
                       f"{math.degrees(basis.nodes[k]):g}°")
     ax.plot(deg, phi @ omega, color="k", lw=2.0, ls="--", label="$c_L = Σ_k Ω_k φ_k$")
-    ax.set_ylabel("$Ω_k φ_k(α)$")
+    ax.set_ylabel("$Ω_k φ_k(α)$ [–]")
     ax.set_title("True $c_L$ decomposed into the nine weighted hat functions "
                  "(cf. thesis Fig. 3.5; end policy 'clamp')", fontsize=9.5)
     ax.legend(fontsize=6.5, ncol=2, loc="upper left", bbox_to_anchor=(0.14, 0.99))
@@ -313,7 +315,7 @@ def stall_figure(path: Path) -> Path:
                 label="hat basis, thesis Ω (clamp)")
         ax.plot(deg, smooth, color="tab:blue", lw=1.6, label="stall_coefficients() defaults")
         ax.plot(np.degrees(basis.nodes), omega, "o", color="tab:red", ms=4)
-        ax.set_ylabel(label)
+        ax.set_ylabel(f"coefficient {label} [–]")
         if index == 1:
             ax.legend(fontsize=7.5, loc="lower right")
     fig.suptitle("Smooth stall model vs. the thesis's hat-basis coefficients "
@@ -342,9 +344,12 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    for name in fp.PROTOTYPE_NAMES:
-        frames_figure(name, out)
-    coefficient_figures(out)
+    # The package's figure style (flapwing_pin/flapwing.mplstyle); these figures lay
+    # themselves out (tight_layout), so without its constrained layout.
+    with style_context(), rc_context({"figure.constrained_layout.use": False}):
+        for name in fp.PROTOTYPE_NAMES:
+            frames_figure(name, out)
+        coefficient_figures(out)
     return 0
 
 
