@@ -35,8 +35,9 @@ class SimulationResult:
     """A finished (or stopped) run.
 
     ``series`` maps names to arrays whose first axis is time: ``t``, ``q``, ``v``, ``q_d``,
-    ``v_d``, ``tau``, ``omega_hat``, ``lyapunov``, ``alpha``, ``beta``, ``lift``, ``drag``,
-    ``lift_hat``, ``drag_hat``, ``total_lift``, ``total_drag`` (those that apply).
+    ``v_d``, ``tau``, ``tau_cmd``, ``tau_peak``, ``tau_peak_t``, ``omega_hat``, ``lyapunov``,
+    ``alpha``, ``beta``, ``lift``, ``drag``, ``lift_hat``, ``drag_hat``, ``total_lift``,
+    ``total_drag`` (those that apply).
     """
 
     series: dict
