@@ -270,6 +270,7 @@ def build_report(out: Path, docs: Path | None = None, duration=None, quick=False
     """
     if docs is not None:
         check_docs_update(duration, quick)
+    info = run_info()  # the revision before this report writes anything into the tree
     target = Path(docs) if docs is not None else Path(out)
     extra = [] if duration is None else [f"simulation.duration={duration}"]
     runs = {name: _run_or_reuse(name, extra, out / name, reuse, quiet)
@@ -290,7 +291,6 @@ def build_report(out: Path, docs: Path | None = None, duration=None, quick=False
             figure_lines.append(f"![{caption}](figures/reproduction/{dst.name})\n\n*{caption}*\n")
     rows = _rows(runs)
     agree = sum(1 for r in rows if r[4] == "yes")
-    info = run_info()
     settings = runs["e3"].result.config["settings"]
     shortened = (f" **Shortened: every run lasts {duration:g} s instead of its file's duration; "
                  "this page is not the reproduction.**" if duration is not None else "")
