@@ -3,6 +3,7 @@
 from .config import ExperimentConfig
 from .experiment import build_simulation, load_experiment
 from .integrators import INTEGRATORS, ExplicitRungeKutta, RosenbrockW, get_integrator
+from .live import Frame, Observer
 from .plant import Plant, PlantStep
 from .result import SimulationResult
 from .simulator import Simulation, SimulationSettings
@@ -20,7 +21,9 @@ __all__ = [
     "ConstantTrajectory",
     "ExperimentConfig",
     "ExplicitRungeKutta",
+    "Frame",
     "FunctionTrajectory",
+    "Observer",
     "Plant",
     "PlantStep",
     "RosenbrockW",

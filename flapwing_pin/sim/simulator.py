@@ -22,6 +22,7 @@ from .._validate import as_vector, check_choice
 from ..controllers.base import Controller
 from ..errors import FlapwingValueError
 from .integrators import get_integrator
+from .live import DEFAULT_FRAME_RATE, FrameFeed
 from .plant import Plant
 from .result import SimulationResult, run_info
 from .trajectory import Trajectory
@@ -304,13 +305,28 @@ class Simulation:
                         f"{math.degrees(self.model.upper_limits[j]):.4g}] deg")
         return ""
 
-    def run(self, progress=None) -> SimulationResult:
+    def run(self, progress=None, observer=None, speed=None,
+            frame_rate=DEFAULT_FRAME_RATE) -> SimulationResult:
         """Integrate to the end (or to divergence) and return the result.
 
         ``progress``, if given, is called as ``progress(done_fraction)`` about 100 times. The
         settings' backend decides the path; a compiled run that the kernel does not cover
         falls back to NumPy with a logged notice, recorded in ``result.info["backend"]``.
+
+        ``observer`` (an :class:`~.live.Observer`, or a function of a :class:`~.live.Frame`)
+        sees the run while it runs, ``frame_rate`` frames per simulated second (per wall
+        second in slow motion); ``speed`` paces the run to ``speed`` × wall time (see
+        :mod:`.live`). Neither changes the result.
         """
+        feed = None
+        if observer is not None or speed is not None:
+            feed = FrameFeed(self, observer, speed, frame_rate)
+        result = self._run_backend(progress, feed)
+        if feed is not None:
+            feed.finish(result)
+        return result
+
+    def _run_backend(self, progress, feed) -> SimulationResult:
         backend = {"name": "numpy", "fallback": None}
         if self.settings.backend == "compiled":
             from .compiled import CompiledLoop, Unsupported
@@ -321,12 +337,12 @@ class Simulation:
                 backend["fallback"] = str(why)
                 log.warning("the compiled kernel does not cover %s: running the NumPy path", why)
             else:
-                return loop.run(progress)
-        result = self._run_numpy(progress)
+                return loop.run(progress, feed)
+        result = self._run_numpy(progress, feed)
         result.info["backend"] = backend
         return result
 
-    def _run_numpy(self, progress=None) -> SimulationResult:
+    def _run_numpy(self, progress=None, feed=None) -> SimulationResult:
         s = self.settings
         stepper = get_integrator(s.integrator).stepper(self, s.dt)
         steps, every, hold = s.steps, s.log_every, s.hold_steps
@@ -355,6 +371,8 @@ class Simulation:
                     k1, info = self._evaluate(t, x, record=True)
                     self._record(logs, row, t, x, info)
                     row += 1
+                    if feed is not None and feed.due(k):
+                        feed.send(row, lambda a, b: {n: c[a:b].copy() for n, c in logs.items()})
                 else:
                     k1 = self._evaluate(t, x)
                 if k == steps:

@@ -14,7 +14,6 @@ configuration rebuilt with :func:`~flapwing_pin.sim.experiment.build_simulation`
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +23,7 @@ from ..aero.quasi_steady import AIR_DENSITY, QuasiSteadyAero
 from ..errors import FlapwingTypeError, FlapwingValueError, ModelFileError
 from ..model import load_prototype
 from ..sim.experiment import build_simulation
+from ..sim.live import check_frame_rate, check_speed
 from ..sim.result import SimulationResult
 from ..spec import load_spec
 from .scene import RobotScene
@@ -33,29 +33,9 @@ log = logging.getLogger(__name__)
 MAX_TRACE_POINTS = 2000  # points of a drawn wing-tip trace
 
 
-def check_speed(speed) -> float:
-    """``speed`` as a finite float > 0 (1 = real time, 0.25 = four times slower)."""
-    try:
-        value = float(speed)
-    except (TypeError, ValueError) as err:
-        raise FlapwingValueError(f"speed must be a number > 0, got {speed!r}") from err
-    if not (math.isfinite(value) and value > 0.0):
-        raise FlapwingValueError(
-            f"speed must be a finite number > 0 (1 = real time, 0.25 = four times slower), "
-            f"got {speed!r}"
-        )
-    return value
-
-
 def check_fps(fps) -> float:
     """``fps`` as a finite float > 0 [frames/s]."""
-    try:
-        value = float(fps)
-    except (TypeError, ValueError) as err:
-        raise FlapwingValueError(f"fps must be a number > 0 frames/s, got {fps!r}") from err
-    if not (math.isfinite(value) and value > 0.0):
-        raise FlapwingValueError(f"fps must be a finite number > 0 frames/s, got {fps!r}")
-    return value
+    return check_frame_rate(fps, "fps")
 
 
 def load_result(result_or_folder) -> SimulationResult:

@@ -167,8 +167,11 @@ class CompiledLoop:
         ints = np.zeros(PIVOTS + nv, dtype=np.int64)
         return Loop(np.array([info]), buf, ints, noise, log_matrix)
 
-    def run(self, progress=None) -> SimulationResult:
-        """Integrate to the end (or to divergence) and return the result."""
+    def run(self, progress=None, feed=None) -> SimulationResult:
+        """Integrate to the end (or to divergence) and return the result.
+
+        With a :class:`~..live.FrameFeed`, the blocks end at its frame steps, where it is fed.
+        """
         sim, system, lp = self.sim, self.system, self.loop
         _announce_compilation()
         steps = int(lp.info[0]["steps"])
@@ -178,7 +181,12 @@ class CompiledLoop:
         start = time.perf_counter()
         try:
             while code == loop.RUNNING:
-                code = loop.run_block(system, lp, int(lp.ints[NEXT_STEP]) + block)
+                stop = int(lp.ints[NEXT_STEP]) + block
+                if feed is not None and feed.next_step >= 0:
+                    stop = min(stop, feed.next_step + 1)
+                code = loop.run_block(system, lp, stop)
+                if feed is not None and feed.due(int(lp.ints[NEXT_STEP]) - 1):
+                    feed.send(int(lp.ints[ROWS]), self.series)
                 if progress is not None and code == loop.RUNNING:
                     progress(min(1.0, lp.ints[NEXT_STEP] / max(steps, 1)))
         except KeyboardInterrupt:
@@ -201,14 +209,14 @@ class CompiledLoop:
         result.info["backend"] = {"name": "compiled", "fallback": None}
         return result
 
-    def series(self) -> dict:
-        """The logged rows so far, as the NumPy path's series."""
-        rows = int(self.loop.ints[ROWS])
+    def series(self, first: int = 0, stop: int | None = None) -> dict:
+        """Logged rows ``first`` to ``stop`` (default: all so far), as the NumPy path's series."""
+        stop = int(self.loop.ints[ROWS]) if stop is None else stop
         out = {}
         for name, (start, shape) in self._columns.items():
             size = int(np.prod(shape, dtype=int))
-            block = self.loop.log[:rows, start : start + size]
-            out[name] = block.reshape((rows,) + tuple(shape)).copy()
+            block = self.loop.log[first:stop, start : start + size]
+            out[name] = block.reshape((stop - first,) + tuple(shape)).copy()
         return out
 
     def _why(self, code: int, detail) -> str:
