@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import FlapwingTypeError, FlapwingValueError
@@ -71,3 +73,17 @@ def check_choice(value: str, choices, name: str) -> str:
         valid = ", ".join(repr(c) for c in choices)
         raise FlapwingValueError(f"unknown {name} {value!r}; expected one of {valid}")
     return value
+
+
+def positive_number(value, name: str, unit: str = "", hint: str = "") -> float:
+    """``value`` as a finite float > 0; the message names ``name``, its ``unit`` and ``hint``."""
+    unit = f" {unit}" if unit else ""
+    hint = f" ({hint})" if hint else ""
+    try:
+        number = float(value)
+    except (TypeError, ValueError) as err:
+        raise FlapwingValueError(f"{name} must be a number > 0{unit}, got {value!r}") from err
+    if not (math.isfinite(number) and number > 0.0):
+        raise FlapwingValueError(f"{name} must be a finite number > 0{unit}{hint}, got "
+                                 f"{value!r}")
+    return number

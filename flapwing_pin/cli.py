@@ -27,6 +27,8 @@ EXIT_DIVERGED = 1
 EXIT_ERROR = 2
 EXIT_INTERNAL = 3
 EXIT_INTERRUPTED = 130
+FORCE_SCALE_HELP = ("arrow length per newton [m/N], one scale for lift and drag (default: the "
+                    "longest arrow is 0.4 x the scene size; the legend shows the scale)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -156,6 +158,11 @@ def cmd_run(args) -> int:
     from .sim.experiment import build_simulation, load_experiment
     from .sim.store import check_writable_folder
 
+    for option in ("speed", "force_scale", "no_wait"):
+        if getattr(args, option) not in (None, False) and not args.live:
+            raise FlapwingValueError(f"--{option.replace('_', '-')} applies to a live run: "
+                                     f"add --live")
+    args.speed = 1.0 if args.speed is None else args.speed
     cfg = load_experiment(args.experiment, _overrides(args))
     out = Path(args.out) if args.out else Path("out") / cfg.name
     check_writable_folder(out)
@@ -164,7 +171,17 @@ def cmd_run(args) -> int:
         print(to_toml(cfg), end="")
         print(f"# dry run: {cfg.name} is valid; nothing was simulated or written")
         return 0
-    run = run_experiment(cfg, out_dir=out, progress=not args.quiet, html=args.html)
+    if args.live:
+        from .viewer import live_viewer
+
+        with live_viewer(cfg.prototype, force_scale=args.force_scale,
+                         wait_for_browser=not args.no_wait) as viewer:
+            run = run_experiment(cfg, out_dir=out, progress=not args.quiet, html=args.html,
+                                 observer=viewer, speed=args.speed)
+            print(f"streamed {viewer.frames_shown} frames at {args.speed:g}x; the viewer "
+                  f"closes now")
+    else:
+        run = run_experiment(cfg, out_dir=out, progress=not args.quiet, html=args.html)
     print(_summary_table([(run.name, run.metrics)]))
     override = run.result.config.get("area_override")
     if override is not None:
@@ -237,14 +254,15 @@ def cmd_play(args) -> int:
     """Replay a saved result in meshcat."""
     from .viewer import play_main
 
-    return play_main(args.result_dir, args.speed)
+    return play_main(args.result_dir, args.speed, force_scale=args.force_scale)
 
 
 def cmd_export_html(args) -> int:
     """Write a self-contained HTML animation of a saved result."""
     from .viewer import export_main
 
-    return export_main(args.result_dir, args.output, args.fps, args.speed)
+    return export_main(args.result_dir, args.output, args.fps, args.speed,
+                       force_scale=args.force_scale)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -297,6 +315,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dry-run", action="store_true",
                    help="validate and print the resolved configuration; run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--live", action="store_true",
+                   help="watch the run in meshcat while it runs (127.0.0.1 only; the URL is "
+                        "printed): pose, lift and drag, wing-tip trace, time")
+    p.add_argument("--speed", type=_positive_float, default=None,
+                   help="with --live: simulated seconds per wall second (default: 1; 1000: as "
+                        "fast as the display allows)")
+    p.add_argument("--force-scale", type=_positive_float, default=None, metavar="M_PER_N",
+                   help=FORCE_SCALE_HELP)
+    p.add_argument("--no-wait", action="store_true",
+                   help="with --live: start at once instead of waiting for a browser")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("report", help="run e1-e4 and variants, regenerate docs/reproduction.md")
@@ -336,6 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("result_dir", help="folder with result.json and result.npz")
     p.add_argument("--speed", type=_positive_float, default=1.0,
                    help="playback speed (0.25 = four times slower; default: %(default)s)")
+    p.add_argument("--force-scale", type=_positive_float, default=None, metavar="M_PER_N",
+                   help=FORCE_SCALE_HELP)
     p.set_defaults(func=cmd_play)
 
     p = sub.add_parser("export-html", help="write a self-contained HTML animation")
@@ -344,6 +374,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=int, default=30, help="frames per second (default: %(default)s)")
     p.add_argument("--speed", type=_positive_float, default=1.0,
                    help="playback speed (default: %(default)s)")
+    p.add_argument("--force-scale", type=_positive_float, default=None, metavar="M_PER_N",
+                   help=FORCE_SCALE_HELP)
     p.set_defaults(func=cmd_export_html)
     return parser
 

@@ -49,13 +49,16 @@ class ProgressBar:
 
 
 def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
-                   figures=True, html=False) -> ExperimentRun:
+                   figures=True, html=False, observer=None, speed=None) -> ExperimentRun:
     """Simulate an experiment and write its folder: result, metrics, figures (and animation).
 
     ``out_dir`` defaults to ``out/<name>``. The folder is written whole or not at all
     (:mod:`.sim.store`): an earlier result there is replaced in one step, together with its
     figures; a folder holding anything else is refused before the run. A run that diverges or
     fails is saved too (its status and message, the series up to the fault, its figures).
+
+    ``observer`` and ``speed`` watch and pace the run as in :meth:`~.sim.Simulation.run` (a
+    :class:`~.viewer.Viewer` streams it live).
     """
     cfg = load_experiment(name_or_path, overrides)
     name = cfg.name
@@ -63,7 +66,7 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
     check_writable_folder(folder)
     sim = build_simulation(cfg)
     bar = ProgressBar(name) if progress else None
-    result = sim.run(progress=bar)
+    result = sim.run(progress=bar, observer=observer, speed=speed)
     if bar is not None and result.status != "ok":
         sys.stderr.write("\n")
     layout = getattr(sim.controller, "aero", None)

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import FlapwingTypeError, FlapwingValueError
+from .._validate import positive_number
+from ..errors import FlapwingTypeError
 
 log = logging.getLogger(__name__)
 
@@ -33,29 +34,12 @@ LATE_AFTER = 0.1  # [s] of wall time behind schedule before the run says it cann
 
 def check_speed(speed) -> float:
     """``speed`` as a finite float > 0 (1 = real time, 0.25 = four times slower)."""
-    try:
-        value = float(speed)
-    except (TypeError, ValueError) as err:
-        raise FlapwingValueError(f"speed must be a number > 0, got {speed!r}") from err
-    if not (math.isfinite(value) and value > 0.0):
-        raise FlapwingValueError(
-            f"speed must be a finite number > 0 (1 = real time, 0.25 = four times slower), "
-            f"got {speed!r}"
-        )
-    return value
+    return positive_number(speed, "speed", hint="1 = real time, 0.25 = four times slower")
 
 
 def check_frame_rate(frame_rate, name: str = "frame rate") -> float:
     """``frame_rate`` as a finite float > 0 [frames/s]; ``name`` is what messages call it."""
-    try:
-        value = float(frame_rate)
-    except (TypeError, ValueError) as err:
-        raise FlapwingValueError(f"{name} must be a number > 0 frames/s, got "
-                                 f"{frame_rate!r}") from err
-    if not (math.isfinite(value) and value > 0.0):
-        raise FlapwingValueError(f"{name} must be a finite number > 0 frames/s, got "
-                                 f"{frame_rate!r}")
-    return value
+    return positive_number(frame_rate, name, "frames/s")
 
 
 @dataclass(frozen=True)

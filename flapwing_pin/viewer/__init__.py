@@ -2,11 +2,14 @@
 
 - :class:`Viewer`: a robot in meshcat (``show``, ``show_frames``, ``play``, ``export_html``).
 - :func:`export_html`: one HTML file that replays a result, no server or network needed.
-- :func:`view_main`, :func:`play_main`, :func:`export_main`: the ``flapwing view``, ``play``
-  and ``export-html`` commands.
+- :func:`view_main`, :func:`play_main`, :func:`export_main`, :func:`live_viewer`: the
+  ``flapwing view``, ``play``, ``export-html`` and ``run --live`` commands.
+
+A :class:`Viewer` is also an observer of a running simulation:
+``sim.run(observer=viewer, speed=1.0)`` streams the loop to it while it runs.
 """
 
-from .commands import export_main, play_main, view_main
+from .commands import export_main, live_viewer, play_main, view_main
 from .replay import ReplayFrames, ResultReplay
 from .scene import RobotScene
 from .server import ViewerServerError
@@ -20,6 +23,7 @@ __all__ = [
     "ViewerServerError",
     "export_html",
     "export_main",
+    "live_viewer",
     "play_main",
     "view_main",
 ]

@@ -1,4 +1,4 @@
-"""What ``flapwing view``, ``flapwing play`` and ``flapwing export-html`` do.
+"""What ``flapwing view``, ``play``, ``export-html`` and ``run --live`` do in the viewer.
 
 Each function validates its arguments before it starts a server, raises a
 :class:`~flapwing_pin.errors.FlapwingError` on bad input and returns 0 on success. Messages
@@ -8,6 +8,7 @@ own words, not library logging.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -17,7 +18,7 @@ import numpy as np
 from .._validate import as_vector
 from ..model import load_prototype
 from .replay import ResultReplay, check_fps, check_speed
-from .viewer import Viewer, export_html
+from .viewer import Viewer, check_force_scale, export_html
 
 DEFAULT_HTML_NAME = "animation.html"
 
@@ -65,16 +66,18 @@ def view_main(prototype: str, q=None, frames: bool = False, no_wait: bool = Fals
 
 
 def play_main(result_dir: str, speed: float = 1.0, *, wait_for_browser: bool = True,
-              hold: bool = True, stream=None) -> int:
+              hold: bool = True, force_scale: float | None = None, stream=None) -> int:
     """Replay the result saved in ``result_dir`` in meshcat at ``speed`` times real time.
 
     Waits for a browser to open the printed URL first (``wait_for_browser``), then replays
-    once and keeps serving the last frame until Ctrl-C (``hold``).
+    once and keeps serving the last frame until Ctrl-C (``hold``). ``force_scale`` [m/N]: the
+    arrows' length per newton (default: automatic, see :class:`Viewer`).
     """
     stream = sys.stdout if stream is None else stream
     speed = check_speed(speed)
+    check_force_scale(force_scale)
     replay = ResultReplay(result_dir)
-    with Viewer(replay.model) as viewer:
+    with Viewer(replay.model, force_scale=force_scale) as viewer:
         print(f"meshcat viewer of {result_dir}: {viewer.url}", file=stream, flush=True)
         try:
             if wait_for_browser:
@@ -93,16 +96,35 @@ def play_main(result_dir: str, speed: float = 1.0, *, wait_for_browser: bool = T
 
 
 def export_main(result_dir: str, out: str | None = None, fps: int = 30, speed: float = 1.0, *,
-                stream=None) -> int:
+                force_scale: float | None = None, stream=None) -> int:
     """Write a self-contained HTML replay of ``result_dir`` to ``out``.
 
     ``out`` defaults to ``RESULT_DIR/animation.html``.
     """
     stream = sys.stdout if stream is None else stream
     speed, fps = check_speed(speed), check_fps(fps)
+    check_force_scale(force_scale)
     replay = ResultReplay(result_dir)
     path = Path(out) if out is not None else Path(result_dir) / DEFAULT_HTML_NAME
-    written = export_html(replay, path, fps=fps, speed=speed)
+    written = export_html(replay, path, fps=fps, speed=speed, force_scale=force_scale)
     print(f"wrote {written} ({written.stat().st_size / 1e6:.1f} MB; open it in a browser, "
           f"no network needed)", file=stream, flush=True)
     return 0
+
+
+@contextlib.contextmanager
+def live_viewer(prototype, *, force_scale: float | None = None, wait_for_browser: bool = True,
+                stream=None):
+    """A :class:`Viewer` for ``flapwing run --live``, closed (its server stopped) at the end.
+
+    Prints the URL and, with ``wait_for_browser``, waits until a browser has it open, so that
+    the run is seen from its start. Use the viewer as the run's observer.
+    """
+    stream = sys.stdout if stream is None else stream
+    check_force_scale(force_scale)
+    with Viewer(load_prototype(prototype), force_scale=force_scale) as viewer:
+        print(f"meshcat viewer (live, 127.0.0.1 only): {viewer.url}", file=stream, flush=True)
+        if wait_for_browser:
+            print("waiting for a browser to open it (Ctrl-C to stop)", file=stream, flush=True)
+            viewer.wait_for_browser()
+        yield viewer

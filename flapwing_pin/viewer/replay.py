@@ -74,6 +74,21 @@ def _interpolate(t: np.ndarray, values: np.ndarray, times: np.ndarray) -> np.nda
     return (1.0 - w) * values[idx] + w * values[idx + 1]
 
 
+def section_vectors(aero, drawn, q, v, t: float, lift, drag):
+    """Aerodynamic centres, lift and drag vectors in world axes of the sections ``drawn``.
+
+    ``lift`` and ``drag`` are the logged magnitudes ``L_i``, ``D_i`` of every section [N];
+    returns three ``(len(drawn), 3)`` arrays [m], [N], [N] (eqs. A1–A4 in the module doc).
+    """
+    state = aero.kinematics(q, v, t)
+    # Rows s_1, s_3 of R_BS are B-axis vectors; R_0B takes them to world axes.
+    s1 = np.einsum("nij,nj->ni", state.rot_world_b[drawn], state.rot_b_s[drawn, 0, :])
+    s3 = np.einsum("nij,nj->ni", state.rot_world_b[drawn], state.rot_b_s[drawn, 2, :])
+    lift_vectors = -np.asarray(lift, dtype=float)[drawn, None] * s3
+    drag_vectors = -np.asarray(drag, dtype=float)[drawn, None] * s1
+    return (state.positions[drawn], np.nan_to_num(lift_vectors), np.nan_to_num(drag_vectors))
+
+
 def _constant_wind(description) -> list | None:
     """The vector of a logged steady wind (``Wind.describe()``), or None for any other wind."""
     if not isinstance(description, dict) or description.get("kind") != "steady":
@@ -202,15 +217,15 @@ class ResultReplay:
             lift_mag = _interpolate(self.t, np.asarray(series["lift"], float), times)
             drag_mag = _interpolate(self.t, np.asarray(series["drag"], float), times)
             for k, time in enumerate(times):
-                state = self._aero.kinematics(q[k], v[k], float(time))
-                # Rows s_1, s_3 of R_BS are B-axis vectors; R_0B takes them to world axes.
-                s1 = np.einsum("nij,nj->ni", state.rot_world_b, state.rot_b_s[:, 0, :])
-                s3 = np.einsum("nij,nj->ni", state.rot_world_b, state.rot_b_s[:, 2, :])
-                sel = self._drawn
-                positions[k] = state.positions[sel]
-                lift[k] = -lift_mag[k, sel, None] * s3[sel]
-                drag[k] = -drag_mag[k, sel, None] * s1[sel]
-        return ReplayFrames(times, q, positions, np.nan_to_num(lift), np.nan_to_num(drag))
+                positions[k], lift[k], drag[k] = section_vectors(
+                    self._aero, self._drawn, q[k], v[k], float(time), lift_mag[k], drag_mag[k])
+        return ReplayFrames(times, q, positions, lift, drag)
+
+    def body_path(self, times) -> np.ndarray:
+        """Base positions ``(K, 3)`` [m] at ``times`` (floating base), else an empty array."""
+        if not self.model.floating:
+            return np.zeros((0, 3))
+        return self.configurations(times)[:, :3]
 
     def tip_traces(self, max_points: int = MAX_TRACE_POINTS):
         """Each chain's wing-tip path over the whole result.

@@ -2,7 +2,7 @@
 
 meshcat's own server (``python -m meshcat.servers.zmqserver``, which ``meshcat.Visualizer()``
 starts) puts ``127.0.0.1`` in its URL but binds its web port on every interface
-(shared/spec/pinocchio-notes.md). :class:`LoopbackBridge` is meshcat's bridge with the web
+(checked in tests/test_viewer.py). :class:`LoopbackBridge` is meshcat's bridge with the web
 port bound to ``127.0.0.1`` as well as the ZeroMQ port; :func:`start_server` runs it in a child
 process (``python -m flapwing_pin.viewer``) and :class:`ServerProcess` stops it.
 """
@@ -135,10 +135,38 @@ def _read_log(log) -> str:
     return log.read().decode("utf-8", "replace").strip()[-2000:]
 
 
+def live_page() -> str:
+    """The meshcat viewer page with our legend and time readout (:mod:`.overlay`) added."""
+    from meshcat.servers.zmqserver import VIEWER_HTML, VIEWER_ROOT
+
+    from .overlay import overlay
+
+    with open(os.path.join(VIEWER_ROOT, VIEWER_HTML), encoding="utf-8") as fh:
+        page = fh.read()
+    tail = page.rfind("</body>")
+    return page[:tail] + overlay() + page[tail:]
+
+
 def _bridge_class():
     # Imported here: tornado and the bridge are needed in the server process only.
-    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+    import tornado.web
+    import umsgpack
+    from meshcat.servers.tree import find_node
+    from meshcat.servers.zmqserver import (
+        VIEWER_ROOT,
+        StaticFileHandlerNoCache,
+        WebSocketHandler,
+        ZMQWebSocketBridge,
+    )
     from tornado.websocket import WebSocketClosedError
+
+    page = live_page()
+
+    class LivePage(tornado.web.RequestHandler):
+        def get(self):
+            self.set_header("Cache-Control", "no-store")
+            self.set_header("Content-Type", "text/html; charset=utf-8")
+            self.write(page)
 
     class LoopbackBridge(ZMQWebSocketBridge):
         """meshcat's ZeroMQ–WebSocket bridge with its web port bound to ``127.0.0.1`` only."""
@@ -147,7 +175,11 @@ def _bridge_class():
             super().__init__(host=LOOPBACK, port=port)
 
         def make_app(self):
-            app = super().make_app()
+            app = tornado.web.Application([
+                (r"/static/(?:index\.html)?", LivePage),
+                (r"/static/(.*)", StaticFileHandlerNoCache, {"path": VIEWER_ROOT}),
+                (r"/", WebSocketHandler, {"bridge": self}),
+            ])
             listen = app.listen
 
             def listen_on_loopback(port, address=None, **kwargs):
@@ -164,6 +196,17 @@ def _bridge_class():
                 self.zmq_stream.send(b"ok")
             else:
                 self.ioloop.call_later(0.1, self.wait_for_websockets)
+
+        def handle_zmq(self, frames):
+            super().handle_zmq(frames)
+            # meshcat keeps every set_property a node ever got, to replay to a new browser; a
+            # live readout set 30 times a second would grow without bound. The last value of
+            # each property is all a browser needs.
+            if frames[0] == b"set_property" and len(frames) == 3:
+                path = [p for p in frames[1].decode("utf-8").split("/") if p]
+                node = find_node(self.tree, path)
+                latest = {umsgpack.unpackb(data)["property"]: data for data in node.properties}
+                node.properties = list(latest.values())
 
         def forward_to_websockets(self, frames):
             # tornado raises WebSocketClosedError for a websocket that is closing but whose

@@ -2,15 +2,23 @@
 
 Scene layout (meshcat paths under ``/meshcat``)::
 
+    flapwing                         the root; for a floating base it is shifted by −p_body so
+                                     that the camera, which looks at the origin, follows the body
     flapwing/robot/<visual>          one node per URDF visual (box, cylinder, sphere)
     flapwing/frames/dh/<frame>       DH frames as triads (hidden unless show_frames(True))
     flapwing/frames/ac/<frame>       aerodynamic centres as triads
     flapwing/forces/lift/<section>   lift arrows (blue), one per section with area > 0
-    flapwing/forces/drag/<section>   drag arrows (red)
-    flapwing/traces/<chain>          wing-tip traces
+    flapwing/forces/drag/<section>   drag arrows (red), at the same scale [m/N] as lift
+    flapwing/traces/<chain>          wing-tip traces; ``flight_path`` for a floating body
+    flapwing/world/axes              world axes (x magenta, y brown, z black)
+    flapwing/world/grid              a horizontal grid under a floating body
+    flapwing/hud                     the live page's legend and time readout (:mod:`.overlay`)
 
-The server is always ours and bound to 127.0.0.1 (:mod:`.server`) unless ``zmq_url`` names one
-that is already running.
+Arrows and triads are drawn over everything else (no depth test, drawn last), so neither the
+translucent wing panels nor the links hide them. The server is always ours and bound to
+127.0.0.1 (:mod:`.server`) unless ``zmq_url`` names one that is already running. A viewer is
+also an :class:`~flapwing_pin.sim.live.Observer`: ``sim.run(observer=viewer, speed=1.0)``
+streams the running loop to it (:mod:`.live`).
 """
 
 from __future__ import annotations
@@ -33,9 +41,21 @@ import meshcat.transformations as mtf
 import numpy as np
 import zmq
 
+from .._validate import positive_number
 from ..errors import FlapwingTypeError
 from ..model import RobotModel, load_prototype
 from ..sim.store import atomic_write_text
+from .overlay import (
+    AXIS_COLORS,
+    DRAG_COLOR,
+    HUD_PATH,
+    HUD_PROPERTY,
+    LIFT_COLOR,
+    PATH_COLOR,
+    TRACE_COLOR,
+    hud_state,
+    overlay,
+)
 from .replay import ReplayFrames, ResultReplay, check_fps, check_speed
 from .scene import RobotScene, meshcat_object
 from .server import ViewerServerError, start_server
@@ -43,16 +63,74 @@ from .server import ViewerServerError, start_server
 log = logging.getLogger(__name__)
 
 ROOT = "flapwing"
-LIFT_COLOR = 0x1F5FFF
-DRAG_COLOR = 0xE0201C
-TRACE_COLOR = 0x0E8A3E
-ARROW_FRACTION = 0.4  # length of the longest arrow of each kind, per scene size
+ARROW_FRACTION = 0.4  # length of the longest arrow (lift or drag), per scene size
 FRAME_FRACTION = 0.08  # triad length per scene size
+AXES_FRACTION = 0.25  # world-axes length per scene size
+ON_TOP = 10  # three.js renderOrder of arrows and triads: drawn after the panels
 REPLY_TIMEOUT = 20.0  # [s] for the server to answer one command
 TRACE_PERIOD = 0.1  # [s] of wall time between two updates of the live wing-tip trace
 CAMERA_DIRECTION = (0.5, -1.0, 0.9)  # world axes, from the orbit centre to the camera
 CAMERA_DISTANCE = 0.9  # per diameter of the drawn scene around the origin
+GRID_HALF_WIDTH = 20.0  # [m] of a live run's grid around the start
+FLIGHT_PATH = "flight_path"  # trace name of a floating body's path
 _TITLE = "<title>MeshCat</title>"
+
+
+def check_force_scale(force_scale) -> float | None:
+    """``force_scale`` [m/N] as a finite float > 0, or None (automatic)."""
+    if force_scale is None:
+        return None
+    return positive_number(force_scale, "force scale", "m/N", "arrow length per newton")
+
+
+def automatic_force_scale(size: float, *vectors) -> float:
+    """Return the arrows' one scale [m/N] for forces ``vectors`` (shapes ``(..., 3)``) [N].
+
+    The longest vector is ``ARROW_FRACTION`` × ``size`` [m] long; 0 when every one is zero.
+    """
+    largest = max((float(np.linalg.norm(v, axis=-1).max()) for v in vectors if np.size(v)),
+                  default=0.0)
+    return ARROW_FRACTION * size / largest if largest > 0 else 0.0
+
+
+def _on_top_lines(points: np.ndarray, colors: np.ndarray) -> mg.LineSegments:
+    """Line segments (pairs of rows of ``points``) with per-vertex colours, never hidden."""
+    material = mg.LineBasicMaterial(vertexColors=True, depthTest=False, transparent=True)
+    return mg.LineSegments(mg.PointsGeometry(np.asarray(points, np.float32).T,
+                                             color=np.asarray(colors, np.float32).T), material)
+
+
+def _rgb(color: int) -> list:
+    return [((color >> 16) & 255) / 255, ((color >> 8) & 255) / 255, (color & 255) / 255]
+
+
+def triad(scale: float, colors=(0xFF0000, 0x00B000, 0x0060FF)) -> mg.LineSegments:
+    """Three axes of length ``scale`` [m], coloured ``colors`` (x, y, z), drawn over panels."""
+    points = np.zeros((6, 3))
+    for axis in range(3):
+        points[2 * axis + 1, axis] = scale
+    return _on_top_lines(points, np.repeat([_rgb(c) for c in colors], 2, axis=0))
+
+
+def grid_lines(center, half_width: float, spacing: float, z: float) -> mg.LineSegments:
+    """A horizontal square grid at height ``z`` [m] around ``center`` (x, y) [m]."""
+    count = max(1, int(math.ceil(half_width / spacing)))
+    ticks = np.arange(-count, count + 1) * spacing
+    cx, cy = (round(float(c) / spacing) * spacing for c in center[:2])
+    low, high = -count * spacing, count * spacing
+    points = []
+    for tick in ticks:
+        points += [[cx + tick, cy + low, z], [cx + tick, cy + high, z],
+                   [cx + low, cy + tick, z], [cx + high, cy + tick, z]]
+    line = mg.LineBasicMaterial(color=0x6E6E6E, transparent=True, opacity=0.6)
+    return mg.LineSegments(mg.PointsGeometry(np.asarray(points, np.float32).T), line)
+
+
+def grid_spacing(size: float) -> float:
+    """Return a round grid spacing [m] (1, 2 or 5 × 10^k) near half the scene ``size`` [m]."""
+    target = max(0.5 * size, 1e-3)
+    decade = 10.0 ** math.floor(math.log10(target))
+    return min((m * decade for m in (1.0, 2.0, 5.0, 10.0)), key=lambda x: abs(x - target))
 
 
 def _quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
@@ -129,26 +207,19 @@ def _seek_script(start: float, speed: float) -> str:
 """
 
 
+def plain_title(model_name: str, experiment_name, speed: float | None = None) -> str:
+    """The title of a replay or live run, as plain text (escape it for HTML)."""
+    title = str(model_name) + (f" · {experiment_name}" if experiment_name else " replay")
+    return title if speed is None else title + f" · {speed:g}×"
+
+
 def page_title(model_name: str, experiment_name, speed: float) -> str:
     """The HTML title of a replay.
 
     Names come from result and data files: they are escaped, so a shared result cannot carry
     markup or a script into the page.
     """
-    title = html_escape(str(model_name))
-    title += f" &middot; {html_escape(str(experiment_name))}" if experiment_name else " replay"
-    return title + f" &middot; {speed:g}&times;"
-
-
-def _legend(title: str, scales) -> str:
-    lift, drag = (f" {s:.3g} m/N" if s > 0 else "" for s in scales)
-    return f"""<div id="flapwing-legend" style="position: fixed; left: 8px; bottom: 8px;
- font: 13px sans-serif; color: #fff; background: rgba(0, 0, 0, 0.45); padding: 4px 8px;
- border-radius: 4px; pointer-events: none">{title} &middot;
- <span style="color: #{LIFT_COLOR:06x}; font-weight: bold">&#9632; lift{lift}</span>
- <span style="color: #{DRAG_COLOR:06x}; font-weight: bold">&#9632; drag{drag}</span>
- <span style="color: #{TRACE_COLOR:06x}; font-weight: bold">&#9632; wing tip</span></div>
-"""
+    return html_escape(plain_title(model_name, experiment_name, speed))
 
 
 class Viewer:
@@ -163,6 +234,12 @@ class Viewer:
         it running).
     open
         Open :attr:`url` in the default web browser.
+    force_scale
+        Arrow length per newton [m/N], lift and drag alike; None: the longest arrow of a replay
+        is 0.4 × the scene size (live: of the forces so far, see :mod:`.live`).
+
+    A viewer is an :class:`~flapwing_pin.sim.live.Observer`: pass it to
+    ``Simulation.run(observer=viewer, speed=1.0)`` to watch the loop as it runs.
 
     Examples
     --------
@@ -172,13 +249,15 @@ class Viewer:
     ...     viewer.play("out/e3", speed=0.25)
     """
 
-    def __init__(self, model, *, zmq_url: str | None = None, open: bool = False):
+    def __init__(self, model, *, zmq_url: str | None = None, open: bool = False,
+                 force_scale: float | None = None):
         if isinstance(model, str):
             model = load_prototype(model)
         if not isinstance(model, RobotModel):
             raise FlapwingTypeError(
                 f"model must be a RobotModel or a prototype name, got {type(model).__name__}"
             )
+        self.fixed_force_scale = check_force_scale(force_scale)
         self._server = None
         self._vis = None
         if zmq_url is None:
@@ -188,7 +267,11 @@ class Viewer:
         self.zmq_url = zmq_url
         self._frames_visible = False
         self._sections = ()
-        self.scales = (0.0, 0.0)  # [m/N] lift and drag arrow lengths per newton
+        self._q = None
+        self._live = None
+        self.force_scale = self.fixed_force_scale or 0.0  # [m/N] of the arrows drawn now
+        self.title = model.name
+        self.frames_shown = 0  # frames drawn by the last live run
         try:
             self._vis = _connect(zmq_url)
             self.url = self._vis.url()
@@ -262,13 +345,25 @@ class Viewer:
     def _node(self, path: str):
         return self._vis[f"{ROOT}/{path}"]
 
+    def _on_top(self, path: str) -> None:
+        """Draw the object at ``path`` after the others (with its depth test off)."""
+        self._send(lambda: self._node(f"{path}/<object>").set_property("renderOrder", ON_TOP))
+
     def _load(self, model: RobotModel, scene: RobotScene | None = None, points=None,
               frames: bool = True) -> None:
-        """Draw ``model`` from scratch: visuals, frames (unless ``frames=False``), camera."""
+        """Draw ``model`` from scratch: visuals, frames (unless ``frames=False``), axes, camera.
+
+        ``points`` ``(K, 3)`` [m] are what the camera must see, relative to the body for a
+        floating base (the view follows it).
+        """
         self.model = model
         self.scene = scene if scene is not None else RobotScene(model)
         self._sections = ()
-        points = self.scene.points(model.home()) if points is None else points
+        self._follow = model.floating
+        self._q = None
+        if points is None:
+            home = model.home()
+            points = self.scene.points(home) - (home[:3] if self._follow else 0.0)
         low, high = points.min(axis=0), points.max(axis=0)
         self.size = max(float(np.linalg.norm(high - low)), 0.1)  # [m]
         self._send(lambda: self._vis[ROOT].delete())
@@ -279,17 +374,30 @@ class Viewer:
             node = self._node(f"robot/{visual.name}")
             self._send(lambda n=node, g=geometry, m=material: n.set_object(g, m))
         if frames:
-            triad = mg.triad(FRAME_FRACTION * self.size)
+            axes = triad(FRAME_FRACTION * self.size)
             for frame in self.scene.frames:
-                node = self._node(f"frames/{frame.kind}/{frame.name}")
-                self._send(lambda n=node: n.set_object(triad))
+                path = f"frames/{frame.kind}/{frame.name}"
+                self._send(lambda p=path: self._node(p).set_object(axes))
+                self._on_top(path)
             self.show_frames(self._frames_visible)
+        # meshcat's own axes are red, green, blue like the arrows; ours are not, and they move
+        # with the world when the view follows a floating body.
+        self._send(lambda: self._vis["/Axes"].set_property("visible", False))
+        self._send(lambda: self._node("world/axes").set_object(
+            triad(AXES_FRACTION * self.size, AXIS_COLORS)))
+        self._on_top("world/axes")
         self._aim_camera(points)
+
+    def _draw_grid(self, center, z: float, half_width: float) -> None:
+        """A horizontal grid at height ``z`` [m] (the floating body's spatial reference)."""
+        grid = grid_lines(center, half_width, grid_spacing(self.size), z)
+        self._send(lambda: self._node("world/grid").set_object(grid))
 
     def _aim_camera(self, points: np.ndarray) -> None:
         """Place the camera on ``CAMERA_DIRECTION`` so that ``points`` ``(K, 3)`` [m] fit.
 
-        meshcat's orbit controls always look at the world origin, where the robots' bases are.
+        meshcat's orbit controls always look at the world origin, where the robots' bases are
+        (a floating body is brought there: the root node follows it).
         """
         extent = max(2.0 * float(np.linalg.norm(points, axis=1).max()), 0.1)
         direction = np.asarray(CAMERA_DIRECTION, dtype=float)
@@ -301,12 +409,23 @@ class Viewer:
             "position", [float(offset[0]), float(offset[2]), float(-offset[1])]))
 
     def show(self, q) -> None:
-        """Pose the robot at configuration ``q`` (length ``model.nq``)."""
+        """Pose the robot at configuration ``q`` (length ``model.nq``).
+
+        For a floating base the whole scene is shifted so that the body stays in view.
+        """
         q = self.model.check_q(q)
+        self._q = q
         for name, pose in self.scene.visual_poses(q).items():
             node = self._node(f"robot/{name}")
             matrix = pose @ self._intrinsic[name]
             self._send(lambda n=node, m=matrix: n.set_transform(m))
+        if self._frames_visible:
+            self._show_frame_poses(q)
+        if self._follow:
+            shift = mtf.translation_matrix(-q[:3])
+            self._send(lambda: self._vis[ROOT].set_transform(shift))
+
+    def _show_frame_poses(self, q) -> None:
         poses = self.scene.frame_poses(q)
         for frame in self.scene.frames:
             node = self._node(f"frames/{frame.kind}/{frame.name}")
@@ -315,6 +434,8 @@ class Viewer:
     def show_frames(self, visible: bool = True) -> None:
         """Show or hide the DH and aerodynamic-centre triads."""
         self._frames_visible = bool(visible)
+        if self._frames_visible and self._q is not None:
+            self._show_frame_poses(self._q)
         self._send(lambda: self._node("frames").set_property("visible", self._frames_visible))
 
     def _draw_arrows(self, sections) -> None:
@@ -324,23 +445,32 @@ class Viewer:
         shaft = mg.Cylinder(0.8, radius)
         head = mg.Cylinder(0.2, radiusTop=0.0, radiusBottom=2.5 * radius)
         for kind, color in (("lift", LIFT_COLOR), ("drag", DRAG_COLOR)):
-            material = mg.MeshLambertMaterial(color=color)
+            # Translucent objects are drawn after opaque ones, in renderOrder: with their depth
+            # test off, the arrows come out over the translucent wing panels.
+            material = mg.MeshLambertMaterial(color=color, transparent=True, depthTest=False)
             for section in self._sections:
-                node = self._node(f"forces/{kind}/{section}")
-                self._send(lambda n=node, m=material: n["shaft"].set_object(shaft, m))
-                self._send(lambda n=node: n["shaft"].set_transform(
-                    mtf.translation_matrix([0.0, 0.4, 0.0])))
-                self._send(lambda n=node, m=material: n["head"].set_object(head, m))
-                self._send(lambda n=node: n["head"].set_transform(
-                    mtf.translation_matrix([0.0, 0.9, 0.0])))
+                path = f"forces/{kind}/{section}"
+                node = self._node(path)
+                for part, geometry, offset in (("shaft", shaft, 0.4), ("head", head, 0.9)):
+                    self._send(lambda n=node, p=part, g=geometry, m=material:
+                               n[p].set_object(g, m))
+                    self._send(lambda n=node, p=part, o=offset: n[p].set_transform(
+                        mtf.translation_matrix([0.0, o, 0.0])))
+                    self._on_top(f"{path}/{part}")
 
     def _draw_trace(self, chain: str, points: np.ndarray) -> None:
         points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
         if points.shape[0] < 2:
             points = np.repeat(points[:1], 2, axis=0)
-        line = mg.Line(mg.PointsGeometry(points.T), mg.LineBasicMaterial(color=TRACE_COLOR))
+        color = PATH_COLOR if chain == FLIGHT_PATH else TRACE_COLOR
+        line = mg.Line(mg.PointsGeometry(points.T), mg.LineBasicMaterial(color=color))
         node = self._node(f"traces/{chain}")
         self._send(lambda: node.set_object(line))
+
+    def _set_hud(self, t: float) -> None:
+        """Update the live page's legend and time readout (simulated time ``t`` [s])."""
+        state = hud_state(self.title, self.force_scale, t, self._follow)
+        self._send(lambda: self._node(HUD_PATH).set_property(HUD_PROPERTY, state))
 
     def _prepare(self, result, fps, speed, frames=None, with_frames=True):
         """Validate, resample ``result`` and draw its model and arrows; return the pieces."""
@@ -349,41 +479,83 @@ class Viewer:
         times = replay.frame_times(fps=fps, speed=speed, frames=frames)
         sampled = replay.sample(times)
         stride = max(1, len(sampled) // 20)
-        points = np.concatenate([replay.scene.points(q) for q in sampled.q[::stride]])
+        floating = replay.model.floating
+        absolute = [replay.scene.points(q) for q in sampled.q[::stride]]
+        relative = [p - q[:3] for p, q in zip(absolute, sampled.q[::stride], strict=True)]
+        points = np.concatenate(relative if floating else absolute)
         self._load(replay.model, replay.scene, points, frames=with_frames)
+        experiment = (replay.result.config or {}).get("experiment") or {}
+        self.title = plain_title(replay.model.name, experiment.get("name")
+                                 if isinstance(experiment, dict) else None)
+        if floating:
+            path = replay.body_path(times)
+            center = 0.5 * (path.min(axis=0) + path.max(axis=0))
+            half = 0.5 * float(np.ptp(path[:, :2], axis=0).max()) + 2.0 * self.size
+            self._draw_grid(center, float(np.concatenate(absolute)[:, 2].min())
+                            - 0.25 * self.size, half)
         self._draw_arrows(replay.sections)
-        self.scales = self.force_scales(sampled)
-        tips = [position + length * rotation[:, 1] for k in range(0, len(sampled), stride)
+        self.force_scale = self.fixed_force_scale or automatic_force_scale(
+            self.size, sampled.lift, sampled.drag)
+        tips = [position + length * rotation[:, 1]
+                - (sampled.q[k, :3] if floating else 0.0)
+                for k in range(0, len(sampled), stride)
                 for _, (position, rotation, length) in self._arrow_poses(sampled, k)]
         if tips:
             self._aim_camera(np.concatenate([points, np.array(tips)]))
         return replay, sampled, speed, fps
 
-    def force_scales(self, sampled: ReplayFrames) -> tuple:
-        """Return the arrow lengths per newton ``(lift, drag)`` [m/N].
-
-        The longest arrow of each kind is ``ARROW_FRACTION`` of the scene size.
-        """
-        scales = []
-        for vectors in (sampled.lift, sampled.drag):
-            largest = float(np.linalg.norm(vectors, axis=-1).max()) if vectors.size else 0.0
-            scales.append(ARROW_FRACTION * self.size / largest if largest > 0 else 0.0)
-        return tuple(scales)
-
     def _arrow_poses(self, sampled: ReplayFrames, k: int):
-        for kind, vectors, scale in (("lift", sampled.lift, self.scales[0]),
-                                     ("drag", sampled.drag, self.scales[1])):
+        return self.arrow_poses(sampled.ac_positions[k], sampled.lift[k], sampled.drag[k])
+
+    def arrow_poses(self, positions, lift, drag):
+        """``(path, (position, rotation, length))`` of each arrow at the current force scale.
+
+        ``positions`` are the aerodynamic centres ``(N, 3)`` [m], ``lift`` and ``drag`` the
+        force vectors ``(N, 3)`` [N] of the drawn sections.
+        """
+        for kind, vectors in (("lift", lift), ("drag", drag)):
             for i, section in enumerate(self._sections):
                 yield (f"forces/{kind}/{section}",
-                       arrow_pose(sampled.ac_positions[k, i], scale * vectors[k, i]))
+                       arrow_pose(positions[i], self.force_scale * vectors[i]))
+
+    def draw_frame(self, q, positions, lift, drag, t: float) -> None:
+        """Pose the robot at ``q`` and its arrows, and show simulated time ``t`` [s]."""
+        self.show(q)
+        for path, (position, rotation, length) in self.arrow_poses(positions, lift, drag):
+            matrix = np.eye(4)
+            matrix[:3, :3] = rotation @ np.diag([1.0, length, 1.0])
+            matrix[:3, 3] = position
+            self._send(lambda p=path, m=matrix: self._node(p).set_transform(m))
+        self._set_hud(t)
+
+    # -- live: the Observer interface of flapwing_pin.sim.live ---------------------------------
+
+    def start(self, sim) -> None:
+        """Draw ``sim``'s robot and arrows before its first step (see :mod:`.live`)."""
+        from .live import LiveRun  # it draws with this module's helpers
+
+        self._live = LiveRun(self, sim)
+        self.frames_shown = 0
+
+    def frame(self, frame) -> None:
+        """Draw one frame of the running loop."""
+        self._live.frame(frame)
+        self.frames_shown += 1
+
+    def finish(self, result) -> None:
+        """Draw the last traces and the final time."""
+        if self._live is not None:
+            self._live.finish(result)
+            self._live = None
 
     # -- replay ------------------------------------------------------------------------------
 
     def play(self, result, speed: float = 1.0, fps: float = 30.0) -> int:
         """Replay a result in real time scaled by ``speed``; return the number of frames shown.
 
-        Draws the robot, the lift (blue) and drag (red) arrows at each aerodynamic centre and
-        a growing wing-tip trace. Frames are dropped, not delayed, when the viewer falls behind.
+        Draws the robot, the lift (blue) and drag (red) arrows at each aerodynamic centre,
+        a growing wing-tip trace (and a floating body's flight path), and the legend and time
+        readout. Frames are dropped, not delayed, when the viewer falls behind.
 
         Parameters
         ----------
@@ -395,7 +567,7 @@ class Viewer:
             Frames per wall-clock second.
         """
         replay, sampled, speed, fps = self._prepare(result, fps, speed)
-        trace_times, traces = replay.tip_traces()
+        trace_times, traces = self._traces(replay)
         t0 = sampled.times[0]
         start = time.monotonic()
         shown, last_trace, k = 0, -math.inf, 0
@@ -407,12 +579,8 @@ class Viewer:
             else:
                 late = np.searchsorted(sampled.times, t0 + (time.monotonic() - start) * speed)
                 k = int(min(max(k, late - 1), len(sampled) - 1))
-            self.show(sampled.q[k])
-            for path, (position, rotation, length) in self._arrow_poses(sampled, k):
-                matrix = np.eye(4)
-                matrix[:3, :3] = rotation @ np.diag([1.0, length, 1.0])
-                matrix[:3, 3] = position
-                self._send(lambda p=path, m=matrix: self._node(p).set_transform(m))
+            self.draw_frame(sampled.q[k], sampled.ac_positions[k], sampled.lift[k],
+                            sampled.drag[k], float(sampled.times[k]))
             now = time.monotonic()
             if now - last_trace >= TRACE_PERIOD or k == len(sampled) - 1:
                 upto = np.searchsorted(trace_times, sampled.times[k], side="right")
@@ -423,6 +591,13 @@ class Viewer:
             k += 1
         return shown
 
+    def _traces(self, replay: ResultReplay):
+        """The wing-tip traces and, for a floating body, its flight path, over the result."""
+        times, traces = replay.tip_traces()
+        if replay.model.floating:
+            traces[FLIGHT_PATH] = replay.body_path(times)
+        return times, traces
+
     def animation(self, result, *, fps: float = 30.0, speed: float = 1.0,
                   frames: int | None = None) -> ma.Animation:
         """Draw ``result``'s scene and return its meshcat animation (not yet sent).
@@ -430,14 +605,16 @@ class Viewer:
         One clip per visual geometry (position and quaternion tracks) and per arrow (position,
         quaternion and scale tracks), each with ``frames`` keyframes (default
         ``round(duration · fps / speed)``) spread over the result, lasting ``duration / speed``
-        when played. The wing-tip traces are drawn whole; the frame triads are left out.
+        when played; for a floating base also one of the root node (its position track, minus
+        the body's, keeps the body in view). The wing-tip traces are drawn whole; the frame
+        triads are left out.
         """
         return self._animation(result, fps, speed, frames)[0]
 
     def _animation(self, result, fps, speed, frames):
         replay, sampled, speed, fps = self._prepare(result, fps, speed, frames,
-                                                            with_frames=False)
-        _, traces = replay.tip_traces()
+                                                    with_frames=False)
+        _, traces = self._traces(replay)
         for chain, points in traces.items():
             self._draw_trace(chain, points)
         count = len(sampled)
@@ -447,6 +624,9 @@ class Viewer:
         root = self._vis[ROOT]
         for k in range(count):
             with anim.at_frame(root, k) as frame:
+                if self._follow:
+                    frame.set_property("position", "vector3",
+                                       [float(-p) for p in sampled.q[k, :3]])
                 for name, pose in self.scene.visual_poses(sampled.q[k]).items():
                     frame[f"robot/{name}"].set_transform(pose @ self._intrinsic[name])
                 for path, (position, rotation, length) in self._arrow_poses(sampled, k):
@@ -478,18 +658,20 @@ class Viewer:
 
         The file needs no network: meshcat's JavaScript and the scene are inlined. It plays
         once on load; the Animations panel replays and scrubs, and ``file.html#t=0.5`` opens
-        it paused at simulated time 0.5 s. Written to a temporary file, then renamed.
+        it paused at simulated time 0.5 s. A legend names the arrows with their one scale
+        [m/N] and reads the simulated time. Written to a temporary file, then renamed.
         """
         path = Path(path)
         _, replay, speed = self._set_animation(result, fps, speed, frames, True)
         html = self.static_html()
         experiment = (replay.result.config or {}).get("experiment") or {}
-        title = page_title(replay.model.name,
-                           experiment.get("name") if isinstance(experiment, dict) else None,
-                           speed)
+        name = experiment.get("name") if isinstance(experiment, dict) else None
+        title = page_title(replay.model.name, name, speed)
         html = html.replace(_TITLE, f"<title>flapwing_pin: {title}</title>", 1)
         tail = html.rfind("</body>")
-        extra = _legend(title, self.scales) + _seek_script(replay.start, speed)
+        extra = overlay(plain_title(replay.model.name, name, speed), self.force_scale,
+                        start=replay.start, speed=speed, floating=replay.model.floating)
+        extra += _seek_script(replay.start, speed)
         html = html[:tail] + extra + html[tail:] if tail >= 0 else html + extra
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(path, html)
@@ -497,15 +679,16 @@ class Viewer:
 
 
 def export_html(result, path, *, fps: float = 30.0, speed: float = 1.0,
-                frames: int | None = None) -> Path:
+                frames: int | None = None, force_scale: float | None = None) -> Path:
     """Write a self-contained HTML replay of ``result`` (or its folder) to ``path``.
 
     Starts a private loopback meshcat server for the export and stops it afterwards; see
-    :meth:`Viewer.export_html`.
+    :meth:`Viewer.export_html`. ``force_scale`` [m/N]: see :class:`Viewer`.
     """
     check_speed(speed)
     check_fps(fps)
+    check_force_scale(force_scale)
     replay = result if isinstance(result, ResultReplay) else ResultReplay(result)
     replay.frame_count(fps=fps, speed=speed, frames=frames)
-    with Viewer(replay.model) as viewer:
+    with Viewer(replay.model, force_scale=force_scale) as viewer:
         return viewer.export_html(replay, path, fps=fps, speed=speed, frames=frames)

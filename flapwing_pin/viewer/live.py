@@ -1,0 +1,115 @@
+"""A running simulation drawn in a :class:`~.viewer.Viewer` (the viewer's observer side).
+
+``sim.run(observer=viewer, speed=1.0)`` calls the viewer's ``start``, ``frame`` and
+``finish`` (:class:`~flapwing_pin.sim.live.Observer`); they hand over to a :class:`LiveRun`,
+which draws, at every frame, the logged pose, the lift and drag arrows of the sections with
+area > 0 (directions from the plant's own aerodynamic model, as in a replay), the wing-tip
+traces (and a floating body's flight path and a grid one scene size below its start), and the
+legend with the simulated time.
+
+With no ``force_scale`` given, the arrows' one scale [m/N] is set by the first non-zero force
+(its longest arrow 0.4 × the scene size) and shrinks when a force exceeds 1.5 times the one it
+was set by; the legend always shows the scale in use.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .replay import MAX_TRACE_POINTS, section_vectors
+from .scene import RobotScene
+from .viewer import (
+    FLIGHT_PATH,
+    GRID_HALF_WIDTH,
+    TRACE_PERIOD,
+    automatic_force_scale,
+    plain_title,
+)
+
+TRACE_POINTS_PER_FRAME = 8  # wing-tip points kept from the rows between two frames
+RESCALE_ABOVE = 1.5  # a force this many times the scale's reference one rescales the arrows
+
+
+class LiveRun:
+    """What a viewer draws of one running simulation ``sim``."""
+
+    def __init__(self, viewer, sim):
+        self.viewer = viewer
+        model, q0 = sim.model, sim.q0
+        floating = model.floating
+        scene = RobotScene(model)
+        viewer._load(model, scene, scene.points(q0) - (q0[:3] if floating else 0.0))
+        experiment = sim.experiment.get("name") if isinstance(sim.experiment, dict) else None
+        viewer.title = plain_title(model.name, experiment)
+        aero = sim.plant.aero
+        self.aero = aero
+        self.drawn = np.zeros(0, dtype=int) if aero is None else np.flatnonzero(aero.areas > 0)
+        viewer._draw_arrows([aero.sections[i].name for i in self.drawn] if aero else ())
+        self.reference = 0.0  # [N] the force that set an automatic scale
+        viewer.force_scale = viewer.fixed_force_scale or 0.0
+        if floating:
+            low = viewer.scene.points(q0)[:, 2].min()
+            viewer._draw_grid(q0[:3], float(low - viewer.size), GRID_HALF_WIDTH)
+        self.flight_path = FLIGHT_PATH if floating else None
+        self.traces = {chain: [] for chain in viewer.scene.tips}
+        if floating:
+            self.traces[FLIGHT_PATH] = []
+        self.last_trace = -np.inf
+        viewer.draw_frame(q0, np.zeros((self.drawn.size, 3)), np.zeros((self.drawn.size, 3)),
+                          np.zeros((self.drawn.size, 3)), 0.0)
+
+    def _scale_for(self, lift, drag) -> None:
+        viewer = self.viewer
+        if viewer.fixed_force_scale is not None:
+            return
+        largest = max(float(np.linalg.norm(lift, axis=-1).max(initial=0.0)),
+                      float(np.linalg.norm(drag, axis=-1).max(initial=0.0)))
+        if largest > 0 and (self.reference == 0 or largest > RESCALE_ABOVE * self.reference):
+            self.reference = largest
+            viewer.force_scale = automatic_force_scale(viewer.size, lift, drag)
+
+    def frame(self, frame) -> None:
+        """Draw ``frame`` (a :class:`~flapwing_pin.sim.live.Frame`)."""
+        viewer, sample = self.viewer, frame.sample
+        n = self.drawn.size
+        positions, lift, drag = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        if n and "lift" in sample:
+            positions, lift, drag = section_vectors(self.aero, self.drawn, sample["q"],
+                                                    sample["v"], frame.t, sample["lift"],
+                                                    sample["drag"])
+            self._scale_for(lift, drag)
+        viewer.draw_frame(sample["q"], positions, lift, drag, frame.t)
+        self._extend_traces(frame.recent["q"])
+        now = time.monotonic()
+        if now - self.last_trace >= TRACE_PERIOD:
+            self.draw_traces()
+            self.last_trace = now
+
+    def _extend_traces(self, q_rows) -> None:
+        scene = self.viewer.scene
+        count = q_rows.shape[0]
+        picked = np.unique(np.linspace(0, count - 1, min(count, TRACE_POINTS_PER_FRAME))
+                           .round().astype(int))
+        for k in picked:
+            for chain, position in scene.tip_positions(q_rows[k]).items():
+                self.traces[chain].append(position)
+            if self.flight_path is not None:
+                self.traces[self.flight_path].append(q_rows[k, :3].copy())
+        for chain, points in self.traces.items():
+            if len(points) > MAX_TRACE_POINTS:
+                # A long flight path keeps its start, at half the density; wing tips the last.
+                keep = points[::2] if chain == self.flight_path else points[-MAX_TRACE_POINTS:]
+                self.traces[chain] = keep
+
+    def draw_traces(self) -> None:
+        """Send every trace as it is now."""
+        for chain, points in self.traces.items():
+            if points:
+                self.viewer._draw_trace(chain, np.array(points))
+
+    def finish(self, result) -> None:
+        """Draw the traces to the end of the run."""
+        self.draw_traces()
+
