@@ -41,6 +41,29 @@ def file_url(path, time: float | None = None) -> str:
     return url if time is None else f"{url}#t={time:.9g}"
 
 
+def _run_chromium(url: str, extra: list, *, width: int, height: int, budget_ms: int,
+                  timeout: float) -> subprocess.CompletedProcess:
+    chromium = find_chromium()
+    if chromium is None:
+        raise BrowserError(f"no Chromium found (looked for {', '.join(CHROMIUM_NAMES)}); "
+                           f"{INSTALL_HINT}")
+    with tempfile.TemporaryDirectory(prefix="flapwing-chromium-") as profile:
+        args = [
+            chromium, "--headless", "--no-sandbox", "--disable-gpu",
+            "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            "--no-first-run", "--no-default-browser-check", "--hide-scrollbars",
+            f"--user-data-dir={profile}", *extra,
+            f"--window-size={int(width)},{int(height)}",
+            f"--virtual-time-budget={int(budget_ms)}", url,
+        ]
+        try:
+            return subprocess.run(args, capture_output=True, text=True, timeout=timeout,
+                                  stdin=subprocess.DEVNULL, check=False)
+        except subprocess.TimeoutExpired as err:
+            raise BrowserError(f"Chromium took more than {timeout:g} s on {url}") from err
+
+
 def screenshot(url: str, png, *, width: int = 800, height: int = 600,
                budget_ms: int = 4000, timeout: float = 120.0) -> Path:
     """Load ``url`` in headless Chromium and save what it shows as a PNG; return its path.
@@ -64,30 +87,28 @@ def screenshot(url: str, png, *, width: int = 800, height: int = 600,
     BrowserError
         No Chromium found, or it wrote no image.
     """
-    chromium = find_chromium()
-    if chromium is None:
-        raise BrowserError(f"no Chromium found (looked for {', '.join(CHROMIUM_NAMES)}); "
-                           f"{INSTALL_HINT}")
     png = Path(png).resolve()
     png.parent.mkdir(parents=True, exist_ok=True)
     png.unlink(missing_ok=True)
-    with tempfile.TemporaryDirectory(prefix="flapwing-chromium-") as profile:
-        args = [
-            chromium, "--headless", "--no-sandbox", "--disable-gpu",
-            "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-            "--no-first-run", "--no-default-browser-check", "--hide-scrollbars",
-            f"--user-data-dir={profile}", f"--screenshot={png}",
-            f"--window-size={int(width)},{int(height)}",
-            f"--virtual-time-budget={int(budget_ms)}", url,
-        ]
-        try:
-            done = subprocess.run(args, capture_output=True, text=True, timeout=timeout,
-                                  stdin=subprocess.DEVNULL, check=False)
-        except subprocess.TimeoutExpired as err:
-            raise BrowserError(f"Chromium took more than {timeout:g} s on {url}") from err
+    done = _run_chromium(url, [f"--screenshot={png}"], width=width, height=height,
+                         budget_ms=budget_ms, timeout=timeout)
     if done.returncode != 0 or not png.is_file():
         tail = "\n".join((done.stderr or "").strip().splitlines()[-5:])
         raise BrowserError(f"Chromium wrote no screenshot of {url} (exit code "
                            f"{done.returncode}): {tail}")
     return png
+
+
+def page_text(url: str, *, budget_ms: int = 4000, timeout: float = 120.0) -> str:
+    """The document of ``url`` as headless Chromium has it after ``budget_ms``, as HTML.
+
+    What the page's scripts wrote (the legend's time readout, say) is in it; see
+    :func:`screenshot` for the parameters.
+    """
+    done = _run_chromium(url, ["--dump-dom"], width=800, height=600, budget_ms=budget_ms,
+                         timeout=timeout)
+    if done.returncode != 0:
+        tail = "\n".join((done.stderr or "").strip().splitlines()[-5:])
+        raise BrowserError(f"Chromium could not load {url} (exit code {done.returncode}): "
+                           f"{tail}")
+    return done.stdout

@@ -57,8 +57,7 @@ class LiveRun:
         if floating:
             self.traces[FLIGHT_PATH] = []
         self.last_trace = -np.inf
-        viewer.draw_frame(q0, np.zeros((self.drawn.size, 3)), np.zeros((self.drawn.size, 3)),
-                          np.zeros((self.drawn.size, 3)), 0.0)
+        viewer.show(q0)  # the first frame, at once, draws the rest
 
     def _scale_for(self, lift, drag) -> None:
         viewer = self.viewer

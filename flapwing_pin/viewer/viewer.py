@@ -93,11 +93,32 @@ def automatic_force_scale(size: float, *vectors) -> float:
     return ARROW_FRACTION * size / largest if largest > 0 else 0.0
 
 
+class _OnTop:
+    """A meshcat object drawn after the others (three.js ``renderOrder``).
+
+    meshcat's ``set_property`` lower-cases property names, so ``renderOrder`` has to travel in
+    the object itself. With its material's depth test off, nothing hides the object.
+    """
+
+    def lower(self):
+        data = super().lower()
+        data["object"]["renderOrder"] = ON_TOP
+        return data
+
+
+class OnTopMesh(_OnTop, mg.Mesh):
+    """A mesh drawn over everything else (its material should have ``depthTest=False``)."""
+
+
+class OnTopLineSegments(_OnTop, mg.LineSegments):
+    """Line segments drawn over everything else."""
+
+
 def _on_top_lines(points: np.ndarray, colors: np.ndarray) -> mg.LineSegments:
     """Line segments (pairs of rows of ``points``) with per-vertex colours, never hidden."""
     material = mg.LineBasicMaterial(vertexColors=True, depthTest=False, transparent=True)
-    return mg.LineSegments(mg.PointsGeometry(np.asarray(points, np.float32).T,
-                                             color=np.asarray(colors, np.float32).T), material)
+    return OnTopLineSegments(mg.PointsGeometry(np.asarray(points, np.float32).T,
+                                               color=np.asarray(colors, np.float32).T), material)
 
 
 def _rgb(color: int) -> list:
@@ -345,10 +366,6 @@ class Viewer:
     def _node(self, path: str):
         return self._vis[f"{ROOT}/{path}"]
 
-    def _on_top(self, path: str) -> None:
-        """Draw the object at ``path`` after the others (with its depth test off)."""
-        self._send(lambda: self._node(f"{path}/<object>").set_property("renderOrder", ON_TOP))
-
     def _load(self, model: RobotModel, scene: RobotScene | None = None, points=None,
               frames: bool = True) -> None:
         """Draw ``model`` from scratch: visuals, frames (unless ``frames=False``), axes, camera.
@@ -378,14 +395,12 @@ class Viewer:
             for frame in self.scene.frames:
                 path = f"frames/{frame.kind}/{frame.name}"
                 self._send(lambda p=path: self._node(p).set_object(axes))
-                self._on_top(path)
             self.show_frames(self._frames_visible)
         # meshcat's own axes are red, green, blue like the arrows; ours are not, and they move
         # with the world when the view follows a floating body.
         self._send(lambda: self._vis["/Axes"].set_property("visible", False))
         self._send(lambda: self._node("world/axes").set_object(
             triad(AXES_FRACTION * self.size, AXIS_COLORS)))
-        self._on_top("world/axes")
         self._aim_camera(points)
 
     def _draw_grid(self, center, z: float, half_width: float) -> None:
@@ -449,14 +464,12 @@ class Viewer:
             # test off, the arrows come out over the translucent wing panels.
             material = mg.MeshLambertMaterial(color=color, transparent=True, depthTest=False)
             for section in self._sections:
-                path = f"forces/{kind}/{section}"
-                node = self._node(path)
+                node = self._node(f"forces/{kind}/{section}")
                 for part, geometry, offset in (("shaft", shaft, 0.4), ("head", head, 0.9)):
                     self._send(lambda n=node, p=part, g=geometry, m=material:
-                               n[p].set_object(g, m))
+                               n[p].set_object(OnTopMesh(g, m)))
                     self._send(lambda n=node, p=part, o=offset: n[p].set_transform(
                         mtf.translation_matrix([0.0, o, 0.0])))
-                    self._on_top(f"{path}/{part}")
 
     def _draw_trace(self, chain: str, points: np.ndarray) -> None:
         points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
