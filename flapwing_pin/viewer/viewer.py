@@ -39,7 +39,9 @@ import meshcat.animation as ma
 import meshcat.geometry as mg
 import meshcat.transformations as mtf
 import numpy as np
+import umsgpack
 import zmq
+from meshcat.commands import SetProperty, SetTransform
 
 from .._validate import positive_number
 from ..errors import FlapwingTypeError
@@ -60,6 +62,10 @@ from .replay import ReplayFrames, ResultReplay, check_fps, check_speed
 from .scene import RobotScene, meshcat_object
 from .server import ViewerServerError, start_server
 
+try:  # msgpack's C packer: a few times faster than meshcat's pure-Python one, same bytes
+    from msgpack import packb as _packb
+except ImportError:  # pragma: no cover - dask brings msgpack along
+    _packb = umsgpack.packb
 log = logging.getLogger(__name__)
 
 ROOT = "flapwing"
@@ -206,6 +212,19 @@ def _connect(zmq_url: str, timeout: float = REPLY_TIMEOUT) -> meshcat.Visualizer
     return vis
 
 
+def _pipeline(zmq_url: str, timeout: float = REPLY_TIMEOUT) -> zmq.Socket:
+    """A DEALER socket to the server's REP socket: many commands in flight, replies later.
+
+    meshcat's own REQ socket waits for each reply (a round trip per command, about a
+    millisecond); a frame of a live run is twenty commands.
+    """
+    socket = zmq.Context.instance().socket(zmq.DEALER)
+    socket.setsockopt(zmq.LINGER, 0)
+    socket.setsockopt(zmq.RCVTIMEO, int(timeout * 1000))
+    socket.connect(zmq_url)
+    return socket
+
+
 def _seek_script(start: float, speed: float) -> str:
     """JavaScript: ``#t=<seconds>`` in the address pauses the replay at that simulated time."""
     return f"""<script>
@@ -281,6 +300,7 @@ class Viewer:
         self.fixed_force_scale = check_force_scale(force_scale)
         self._server = None
         self._vis = None
+        self._pipe = None
         if zmq_url is None:
             self._server = start_server()
             atexit.register(self._server.stop)
@@ -295,6 +315,7 @@ class Viewer:
         self.frames_shown = 0  # frames drawn by the last live run
         try:
             self._vis = _connect(zmq_url)
+            self._pipe = _pipeline(zmq_url)
             self.url = self._vis.url()
             self._load(model)
             self.show(model.home())
@@ -321,6 +342,7 @@ class Viewer:
         """Disconnect, and stop the server if this viewer started it. Safe to call twice."""
         if self._vis is not None:
             self._vis.window.zmq_socket.close(linger=0)
+            self._pipe.close(linger=0)
             self._vis = None
         if self._server is not None:
             server, self._server = self._server, None
@@ -359,6 +381,21 @@ class Viewer:
             raise ViewerServerError("the viewer is closed")
         try:
             return command()
+        except zmq.ZMQError as err:
+            raise ViewerServerError(f"the meshcat server at {self.zmq_url} does not answer: "
+                                    f"{err}") from err
+
+    def _send_all(self, commands) -> None:
+        """Send meshcat ``commands`` one after another, then wait for all their replies."""
+        if self._vis is None:
+            raise ViewerServerError("the viewer is closed")
+        try:
+            for command in commands:
+                data = command.lower()
+                self._pipe.send_multipart([b"", data["type"].encode("utf-8"),
+                                           data["path"].encode("utf-8"), _packb(data)])
+            for _ in commands:
+                self._pipe.recv_multipart()
         except zmq.ZMQError as err:
             raise ViewerServerError(f"the meshcat server at {self.zmq_url} does not answer: "
                                     f"{err}") from err
@@ -428,29 +465,29 @@ class Viewer:
 
         For a floating base the whole scene is shifted so that the body stays in view.
         """
+        self._send_all(self._pose_commands(q))
+
+    def _pose_commands(self, q) -> list:
         q = self.model.check_q(q)
         self._q = q
-        for name, pose in self.scene.visual_poses(q).items():
-            node = self._node(f"robot/{name}")
-            matrix = pose @ self._intrinsic[name]
-            self._send(lambda n=node, m=matrix: n.set_transform(m))
+        commands = [SetTransform(pose @ self._intrinsic[name], self._node(f"robot/{name}").path)
+                    for name, pose in self.scene.visual_poses(q).items()]
         if self._frames_visible:
-            self._show_frame_poses(q)
+            commands += self._frame_commands(q)
         if self._follow:
-            shift = mtf.translation_matrix(-q[:3])
-            self._send(lambda: self._vis[ROOT].set_transform(shift))
+            commands.append(SetTransform(mtf.translation_matrix(-q[:3]), self._vis[ROOT].path))
+        return commands
 
-    def _show_frame_poses(self, q) -> None:
+    def _frame_commands(self, q) -> list:
         poses = self.scene.frame_poses(q)
-        for frame in self.scene.frames:
-            node = self._node(f"frames/{frame.kind}/{frame.name}")
-            self._send(lambda n=node, m=poses[frame.name]: n.set_transform(m))
+        return [SetTransform(poses[f.name], self._node(f"frames/{f.kind}/{f.name}").path)
+                for f in self.scene.frames]
 
     def show_frames(self, visible: bool = True) -> None:
         """Show or hide the DH and aerodynamic-centre triads."""
         self._frames_visible = bool(visible)
         if self._frames_visible and self._q is not None:
-            self._show_frame_poses(self._q)
+            self._send_all(self._frame_commands(self._q))
         self._send(lambda: self._node("frames").set_property("visible", self._frames_visible))
 
     def _draw_arrows(self, sections) -> None:
@@ -480,10 +517,10 @@ class Viewer:
         node = self._node(f"traces/{chain}")
         self._send(lambda: node.set_object(line))
 
-    def _set_hud(self, t: float) -> None:
-        """Update the live page's legend and time readout (simulated time ``t`` [s])."""
+    def _hud_command(self, t: float) -> SetProperty:
+        """The live page's legend and time readout at simulated time ``t`` [s]."""
         state = hud_state(self.title, self.force_scale, t, self._follow)
-        self._send(lambda: self._node(HUD_PATH).set_property(HUD_PROPERTY, state))
+        return SetProperty(HUD_PROPERTY, state, self._node(HUD_PATH).path)
 
     def _prepare(self, result, fps, speed, frames=None, with_frames=True):
         """Validate, resample ``result`` and draw its model and arrows; return the pieces."""
@@ -533,13 +570,14 @@ class Viewer:
 
     def draw_frame(self, q, positions, lift, drag, t: float) -> None:
         """Pose the robot at ``q`` and its arrows, and show simulated time ``t`` [s]."""
-        self.show(q)
+        commands = self._pose_commands(q)
         for path, (position, rotation, length) in self.arrow_poses(positions, lift, drag):
             matrix = np.eye(4)
             matrix[:3, :3] = rotation @ np.diag([1.0, length, 1.0])
             matrix[:3, 3] = position
-            self._send(lambda p=path, m=matrix: self._node(p).set_transform(m))
-        self._set_hud(t)
+            commands.append(SetTransform(matrix, self._node(path).path))
+        commands.append(self._hud_command(t))
+        self._send_all(commands)
 
     # -- live: the Observer interface of flapwing_pin.sim.live ---------------------------------
 
