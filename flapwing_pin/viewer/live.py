@@ -4,8 +4,8 @@
 ``finish`` (:class:`~flapwing_pin.sim.live.Observer`); they hand over to a :class:`LiveRun`,
 which draws, at every frame, the logged pose, the lift and drag arrows of the sections with
 area > 0 (directions from the plant's own aerodynamic model, as in a replay), the wing-tip
-traces (and a floating body's flight path and a grid one scene size below its start), and the
-legend with the simulated time.
+traces (and a floating body's flight path and a grid that stays around it, one scene size below
+the lowest point it has reached), and the legend with the simulated time.
 
 With no ``force_scale`` given, the arrows' one scale [m/N] is set by the first non-zero force
 (its longest arrow 0.4 × the scene size) and shrinks when a force exceeds 1.5 times the one it
@@ -25,6 +25,7 @@ from .viewer import (
     GRID_HALF_WIDTH,
     TRACE_PERIOD,
     automatic_force_scale,
+    grid_spacing,
     plain_title,
 )
 
@@ -49,15 +50,36 @@ class LiveRun:
         viewer._draw_arrows([aero.sections[i].name for i in self.drawn] if aero else ())
         self.reference = 0.0  # [N] the force that set an automatic scale
         viewer.force_scale = viewer.fixed_force_scale or 0.0
+        self.grid = None  # [m] where a floating body's grid is (x, y, z)
         if floating:
-            low = viewer.scene.points(q0)[:, 2].min()
-            viewer._draw_grid(q0[:3], float(low - viewer.size), GRID_HALF_WIDTH)
+            viewer._draw_grid(np.zeros(3), 0.0, GRID_HALF_WIDTH * viewer.size)
+            self._move_grid(q0[:3], float(scene.points(q0)[:, 2].min()))
         self.flight_path = FLIGHT_PATH if floating else None
         self.traces = {chain: [] for chain in viewer.scene.tips}
         if floating:
             self.traces[FLIGHT_PATH] = []
         self.last_trace = -np.inf
         viewer.show(q0)  # the first frame, at once, draws the rest
+
+    def _move_grid(self, body, low: float) -> None:
+        """Keep the grid under the body: one scene size below ``low``, the lowest height [m].
+
+        It also stays around the ``body`` position [m], moved by whole grid squares, so that
+        its lines stay put in the world until it jumps.
+        """
+        size = self.viewer.size
+        spacing = grid_spacing(size)
+        grid = self.grid
+        if grid is None:
+            grid = np.array([0.0, 0.0, low - size])
+        if low - 0.5 * size < grid[2]:
+            grid[2] = low - size
+        for axis in (0, 1):
+            if abs(body[axis] - grid[axis]) > 0.5 * GRID_HALF_WIDTH * size:
+                grid[axis] = round(float(body[axis]) / spacing) * spacing
+        if self.grid is None or not np.array_equal(grid, self.grid):
+            self.grid = grid.copy()
+            self.viewer.place_grid(grid)
 
     def _scale_for(self, lift, drag) -> None:
         viewer = self.viewer
@@ -80,6 +102,8 @@ class LiveRun:
                                                     sample["drag"])
             self._scale_for(lift, drag)
         viewer.draw_frame(sample["q"], positions, lift, drag, frame.t)
+        if self.grid is not None:
+            self._move_grid(sample["q"][:3], float(frame.recent["q"][:, 2].min()))
         self._extend_traces(frame.recent["q"])
         now = time.monotonic()
         if now - self.last_trace >= TRACE_PERIOD:

@@ -77,7 +77,7 @@ REPLY_TIMEOUT = 20.0  # [s] for the server to answer one command
 TRACE_PERIOD = 0.1  # [s] of wall time between two updates of the live wing-tip trace
 CAMERA_DIRECTION = (0.5, -1.0, 0.9)  # world axes, from the orbit centre to the camera
 CAMERA_DISTANCE = 0.9  # per diameter of the drawn scene around the origin
-GRID_HALF_WIDTH = 20.0  # [m] of a live run's grid around the start
+GRID_HALF_WIDTH = 3.0  # [m] of a live run's grid, per scene size (moved under the body)
 FLIGHT_PATH = "flight_path"  # trace name of a floating body's path
 _TITLE = "<title>MeshCat</title>"
 
@@ -444,6 +444,11 @@ class Viewer:
         """A horizontal grid at height ``z`` [m] (the floating body's spatial reference)."""
         grid = grid_lines(center, half_width, grid_spacing(self.size), z)
         self._send(lambda: self._node("world/grid").set_object(grid))
+
+    def place_grid(self, position) -> None:
+        """Move the grid drawn around the origin at height 0 to ``position`` (x, y, z) [m]."""
+        self._send(lambda: self._node("world/grid").set_transform(
+            mtf.translation_matrix([float(x) for x in position])))
 
     def _aim_camera(self, points: np.ndarray) -> None:
         """Place the camera on ``CAMERA_DIRECTION`` so that ``points`` ``(K, 3)`` [m] fit.
