@@ -7,7 +7,8 @@ flight, the view following the body):
   speed=1000)`` (what ``flapwing run --live --speed 1000`` does: frames at 30 per simulated
   second, as fast as the display allows), with a websocket client connected as a browser
   would be; the overhead per frame and the slowdown factor;
-- pacing: the wall time of a run at ``speed`` 1 and 0.5 against simulated time / speed.
+- pacing: at ``speed`` 1 and 0.5, the wall time of the last frame (from the first) against
+  simulated time / speed, and the run's whole wall time.
 
 Usage: python benchmarks/bench_live.py [--duration S] [--only e3 e8] [--backend compiled]
 """
@@ -74,14 +75,20 @@ def bench_overhead(names, duration, backend):
 
 
 def bench_pacing(duration, backend):
-    print(f"\n== pacing: e3, {duration:g} s simulated, {backend} backend, no observer")
-    print(f"{'speed':>6}{'expected [s]':>14}{'wall [s]':>10}{'error [ms]':>12}")
+    print(f"\n== pacing: e3, {duration:g} s simulated, {backend} backend; the clock runs from "
+          f"the first frame (t = 0), the run's wall time includes building the loop and the "
+          f"result")
+    print(f"{'speed':>6}{'expected [s]':>14}{'last frame [s]':>16}{'error [ms]':>12}"
+          f"{'run wall [s]':>14}")
     sim = _sim("e3", duration, backend)
     sim.run()
     for speed in (1.0, 0.5):
-        wall, _ = _timed(sim, speed=speed)
+        frames = []
+        wall, _ = _timed(sim, observer=frames.append, speed=speed)
         expected = duration / speed
-        print(f"{speed:>6g}{expected:>14.3f}{wall:>10.3f}{1e3 * (wall - expected):>12.1f}")
+        last = frames[-1].wall_time
+        print(f"{speed:>6g}{expected:>14.3f}{last:>16.3f}{1e3 * (last - expected):>12.1f}"
+              f"{wall:>14.3f}")
 
 
 def main(argv=None) -> int:
