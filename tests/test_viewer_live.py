@@ -171,7 +171,11 @@ def test_ctrl_c_during_a_live_run_saves_the_samples_and_closes_the_server(tmp_pa
         assert url, line + proc.stderr.read() if proc.poll() is not None else line
         port = int(re.search(r":(\d+)/", url.group(0)).group(1))
         assert _viewer_children(proc.pid), "no viewer server found"
-        time.sleep(3.0)  # the kernel loads, then about a second of simulated time streams
+        client = SocketClient(url.group(0))
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and len(client.frames()) < 10:  # the loop runs
+            time.sleep(0.05)
+        assert len(client.frames()) >= 10, "no frames streamed"
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
@@ -330,6 +334,23 @@ def test_a_floating_replay_follows_the_body_over_a_grid(e8_dir, tmp_path):
     np.testing.assert_allclose(points.reshape(-1, 3)[-1], replay.q_log[-1, :3], atol=1e-6)
     exported = export_html(replay, tmp_path / "e8.html").read_text("utf-8")
     assert "flight path" in exported
+
+
+def test_play_of_a_floating_result_follows_the_body(e8_dir):
+    replay = ResultReplay(e8_dir)
+    with Viewer(replay.model) as viewer:
+        client = SocketClient(viewer.url)
+        viewer.wait_for_browser()
+        shown = viewer.play(replay, speed=4.0)
+    client.thread.join(timeout=10)
+    root = f"/meshcat/{viewer_module.ROOT}"
+    shifts = [np.array(m["matrix"]).reshape(4, 4).T[:3, 3] for m in client.messages
+              if m["type"] == "set_transform" and m["path"] == root]
+    assert len(shifts) >= shown >= 2
+    np.testing.assert_allclose(shifts[-1], -replay.q_log[-1, :3], atol=1e-9)
+    readouts = [json.loads(m["value"])["t"] for m in client.messages
+                if m["type"] == "set_property" and m["path"] == HUD]
+    assert readouts[-1] == pytest.approx(replay.t[-1])  # play's legend reads the time too
 
 
 def test_a_fixed_base_replay_does_not_move_the_world(e3_dir):
