@@ -57,7 +57,8 @@ def overlay(title: str = "", force_scale: float = 0.0, *, start: float | None = 
     path = " " + _swatch(PATH_COLOR, "flight path")
     hidden = "" if floating else ' style="display: none"'
     config = json.dumps(fixed).replace("<", "\\u003c")
-    return f"""<div id="flapwing-legend" style="position: fixed; left: 8px; bottom: 8px;
+    shown = "" if fixed else " display: none;"  # a live page's waits for its first readout
+    return f"""<div id="flapwing-legend" style="position: fixed; left: 8px; bottom: 8px;{shown}
  font: 13px sans-serif; color: #fff; background: rgba(0, 0, 0, 0.55); padding: 4px 8px;
  border-radius: 4px; pointer-events: none"><span id="flapwing-title">{html_escape(title)}</span>
  &middot; <span id="flapwing-time" style="font-family: monospace">t = {start or 0:.3f} s</span>
@@ -89,6 +90,7 @@ def overlay(title: str = "", force_scale: float = 0.0, *, start: float | None = 
       var state = hud();
       if (!state) {{ return; }}
       t = state.t;
+      byId("flapwing-legend").style.display = "";
       byId("flapwing-title").textContent = state.title;
       byId("flapwing-scale").textContent = state.scale;
       byId("flapwing-path-item").style.display = state.floating ? "" : "none";
