@@ -55,7 +55,8 @@ class ProgressBar:
 
 
 def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
-                   figures=True, html=False, refine_start=False) -> ExperimentRun:
+                   figures=True, html=False, refine_start=False, observer=None,
+                   speed=None) -> ExperimentRun:
     """Simulate an experiment and write its folder: result, metrics, figures (and animation).
 
     ``out_dir`` defaults to ``out/<name>``. With ``refine_start`` the first 0.05 s are run
@@ -64,6 +65,9 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
     (:mod:`.sim.store`): an earlier result there is replaced in one step, together with its
     figures; a folder holding anything else is refused before the run. A run that diverges or
     fails is saved too (its status and message, the series up to the fault, its figures).
+
+    ``observer`` and ``speed`` watch and pace the run as in :meth:`~.sim.Simulation.run` (a
+    :class:`~.viewer.Viewer` streams it live).
     """
     cfg = load_experiment(name_or_path, overrides)
     name = cfg.name
@@ -72,7 +76,7 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
     sim = build_simulation(cfg)
     bar = ProgressBar(name, enabled=progress)
     try:
-        result = sim.run(progress=bar)
+        result = sim.run(progress=bar, observer=observer, speed=speed)
     finally:
         bar.close()
     start = None

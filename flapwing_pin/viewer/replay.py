@@ -14,7 +14,6 @@ configuration rebuilt with :func:`~flapwing_pin.sim.experiment.build_simulation`
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +23,7 @@ from ..aero.quasi_steady import AIR_DENSITY, QuasiSteadyAero
 from ..errors import FlapwingTypeError, FlapwingValueError, ModelFileError
 from ..model import load_prototype
 from ..sim.experiment import build_simulation
+from ..sim.live import check_frame_rate, check_speed
 from ..sim.result import SimulationResult
 from ..spec import load_spec
 from .scene import RobotScene
@@ -33,29 +33,9 @@ log = logging.getLogger(__name__)
 MAX_TRACE_POINTS = 2000  # points of a drawn wing-tip trace
 
 
-def check_speed(speed) -> float:
-    """``speed`` as a finite float > 0 (1 = real time, 0.25 = four times slower)."""
-    try:
-        value = float(speed)
-    except (TypeError, ValueError) as err:
-        raise FlapwingValueError(f"speed must be a number > 0, got {speed!r}") from err
-    if not (math.isfinite(value) and value > 0.0):
-        raise FlapwingValueError(
-            f"speed must be a finite number > 0 (1 = real time, 0.25 = four times slower), "
-            f"got {speed!r}"
-        )
-    return value
-
-
 def check_fps(fps) -> float:
     """``fps`` as a finite float > 0 [frames/s]."""
-    try:
-        value = float(fps)
-    except (TypeError, ValueError) as err:
-        raise FlapwingValueError(f"fps must be a number > 0 frames/s, got {fps!r}") from err
-    if not (math.isfinite(value) and value > 0.0):
-        raise FlapwingValueError(f"fps must be a finite number > 0 frames/s, got {fps!r}")
-    return value
+    return check_frame_rate(fps, "fps")
 
 
 def load_result(result_or_folder) -> SimulationResult:
@@ -92,6 +72,21 @@ def _interpolate(t: np.ndarray, values: np.ndarray, times: np.ndarray) -> np.nda
     w = np.divide(times - t[idx], span, out=np.zeros_like(times), where=span > 0)
     w = np.clip(w, 0.0, 1.0).reshape((-1,) + (1,) * (values.ndim - 1))
     return (1.0 - w) * values[idx] + w * values[idx + 1]
+
+
+def section_vectors(aero, drawn, q, v, t: float, lift, drag):
+    """Aerodynamic centres, lift and drag vectors in world axes of the sections ``drawn``.
+
+    ``lift`` and ``drag`` are the logged magnitudes ``L_i``, ``D_i`` of every section [N];
+    returns three ``(len(drawn), 3)`` arrays [m], [N], [N] (eqs. A1–A4 in the module doc).
+    """
+    state = aero.kinematics(q, v, t)
+    # Rows s_1, s_3 of R_BS are B-axis vectors; R_0B takes them to world axes.
+    s1 = np.einsum("nij,nj->ni", state.rot_world_b[drawn], state.rot_b_s[drawn, 0, :])
+    s3 = np.einsum("nij,nj->ni", state.rot_world_b[drawn], state.rot_b_s[drawn, 2, :])
+    lift_vectors = -np.asarray(lift, dtype=float)[drawn, None] * s3
+    drag_vectors = -np.asarray(drag, dtype=float)[drawn, None] * s1
+    return (state.positions[drawn], np.nan_to_num(lift_vectors), np.nan_to_num(drag_vectors))
 
 
 def _constant_wind(description) -> list | None:
@@ -222,15 +217,15 @@ class ResultReplay:
             lift_mag = _interpolate(self.t, np.asarray(series["lift"], float), times)
             drag_mag = _interpolate(self.t, np.asarray(series["drag"], float), times)
             for k, time in enumerate(times):
-                state = self._aero.kinematics(q[k], v[k], float(time))
-                # Rows s_1, s_3 of R_BS are B-axis vectors; R_0B takes them to world axes.
-                s1 = np.einsum("nij,nj->ni", state.rot_world_b, state.rot_b_s[:, 0, :])
-                s3 = np.einsum("nij,nj->ni", state.rot_world_b, state.rot_b_s[:, 2, :])
-                sel = self._drawn
-                positions[k] = state.positions[sel]
-                lift[k] = -lift_mag[k, sel, None] * s3[sel]
-                drag[k] = -drag_mag[k, sel, None] * s1[sel]
-        return ReplayFrames(times, q, positions, np.nan_to_num(lift), np.nan_to_num(drag))
+                positions[k], lift[k], drag[k] = section_vectors(
+                    self._aero, self._drawn, q[k], v[k], float(time), lift_mag[k], drag_mag[k])
+        return ReplayFrames(times, q, positions, lift, drag)
+
+    def body_path(self, times) -> np.ndarray:
+        """Base positions ``(K, 3)`` [m] at ``times`` (floating base), else an empty array."""
+        if not self.model.floating:
+            return np.zeros((0, 3))
+        return self.configurations(times)[:, :3]
 
     def tip_traces(self, max_points: int = MAX_TRACE_POINTS):
         """Each chain's wing-tip path over the whole result.
