@@ -497,7 +497,23 @@ METRIC_LABELS = {
     "peak_torque_Nm": ("peak |τ| over the joints", "N m"),
     "max_applied_torque_Nm": ("largest applied |τ|", "N m"),
     "lyapunov_max_increase": ("largest increase of V", "law's units"),
+    "altitude_error_max_m": ("largest stroke-mean altitude error", "m"),
 }
+
+
+def _scalar(value):
+    """A plottable number from a table cell: a number, or the first entry of a vector."""
+    if isinstance(value, str) and value.startswith("["):
+        try:
+            value = json.loads(value)
+        except ValueError:
+            return None
+    if isinstance(value, (list, tuple)) and value and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        return value[0]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return value
+    return None
 
 
 def key_label(key: str) -> str:
@@ -520,15 +536,22 @@ def summary_plots(rows: list[dict], keys: list[str], folder,
 
     folder = Path(folder)
     paths = []
-    quantity, unit = METRIC_LABELS.get(metric, (metric, "–"))
     for key in keys:
         if key.rsplit(".", 1)[-1] == "seed":  # a seed is not a quantity to plot against
             continue
-        col = f"in.{key}"
-        values = [r.get(col) for r in rows if r.get(col) is not None]
-        if not values or not all(isinstance(v, (int, float)) for v in values):
+        cells = [r.get(f"in.{key}") for r in rows]
+        numbers = [_scalar(v) for v in cells]
+        if not any(v is not None for v in numbers) or any(
+                v is None and c is not None for v, c in zip(numbers, cells, strict=True)):
             continue
+        vector = any(isinstance(c, (list, tuple, str)) for c in cells if c is not None)
+        col = f"in.{key}"
+        table = [{**r, col: v} for r, v in zip(rows, numbers, strict=True)]
+        values = [v for v in numbers if v is not None]
         label = key_label(key)
+        if vector:  # a vector input (e.g. three turbulence intensities): its first entry
+            label = label.replace(f"({key})", f"({key}[0])", 1)
+        axis_label = label.replace(f" ({key}", f"\n({key}", 1)
         with style_context():
             fig, axes = _figure(cols=2, height=2.8)
             ax1, ax2 = axes[0]
@@ -536,23 +559,33 @@ def summary_plots(rows: list[dict], keys: list[str], folder,
             if len(levels) > 8:
                 edges = np.linspace(min(levels), max(levels), 7)
                 centers = 0.5 * (edges[:-1] + edges[1:])
-                groups = [[r for r in rows if r.get(col) is not None
+                groups = [[r for r in table if r.get(col) is not None
                            and lo <= r[col] <= hi] for lo, hi in zip(edges[:-1], edges[1:],
                                                                       strict=True)]
             else:
                 centers = levels
-                groups = [[r for r in rows if r.get(col) == v] for v in levels]
-            rate = [np.mean([r["status"] == "ok" for r in g]) if g else np.nan for g in groups]
+                groups = [[r for r in table if r.get(col) == v] for v in levels]
+            flight = any(r.get("holds_goals") is not None for r in table)
+            if flight:  # flight sweeps: the fraction of cases holding the flight goals
+                rate = [np.mean([r.get("holds_goals") in (True, "True") for r in g]) if g
+                        else np.nan for g in groups]
+            else:
+                rate = [np.mean([r["status"] == "ok" for r in g]) if g else np.nan
+                        for g in groups]
             ax1.plot(centers, rate, marker="o")
             ax1.set_ylim(-0.05, 1.05)
-            ax1.set_xlabel(label)
-            ax1.set_ylabel("runs that finished ok [fraction]")
-            ok = [r for r in rows if r["status"] == "ok" and r.get(metric) is not None
+            ax1.set_xlabel(axis_label)
+            ax1.set_ylabel("runs holding the flight goals [fraction]" if flight
+                           else "runs that finished ok [fraction]")
+            shown = "altitude_error_max_m" if flight and metric == "final_error_position" \
+                else metric
+            quantity, unit = METRIC_LABELS.get(shown, (shown, "–"))
+            ok = [r for r in table if r["status"] == "ok" and r.get(shown) is not None
                   and r.get(col) is not None]
-            ax2.scatter([r[col] for r in ok], [r[metric] for r in ok], s=12)
-            ax2.set_xlabel(label)
+            ax2.scatter([r[col] for r in ok], [r[shown] for r in ok], s=12)
+            ax2.set_xlabel(axis_label)
             ax2.set_ylabel(f"{quantity} [{unit}]")
-            if ok and min(r[metric] for r in ok) > 0:
+            if ok and min(r[shown] for r in ok) > 0:
                 ax2.set_yscale("log")
             fig.suptitle(f"{name}: {label.split(' [', 1)[0]}")
             safe = key.replace(".", "_")

@@ -75,3 +75,15 @@ def test_lift_panels_show_the_first_and_last_second(tmp_path):
     assert first.get_title() == "first second" and last.get_title() == "last second"
     t_first = np.concatenate([line.get_xdata() for line in first.get_lines()])
     assert t_first.max() <= 1.0 + 1e-9 and last.get_lines()[0].get_xdata().min() >= 1.5 - 1e-9
+
+
+def test_flight_sweep_plots_the_goal_fraction_against_vector_inputs(tmp_path):
+    """Turbulence intensities are vectors in the table; flight rows plot the goals held."""
+    from flapwing_pin.sweep import _scalar
+
+    assert _scalar("[0.25, 0.25, 0.25]") == 0.25 and _scalar(3) == 3 and _scalar("x") is None
+    rows = [{"in.aero.wind.sigma": f"[{s}, {s}, {s}]", "status": "ok",
+             "holds_goals": s < 0.2, "altitude_error_max_m": 0.1 + s}
+            for s in (0.0, 0.1, 0.25, 0.5)]
+    (path,) = summary_plots(rows, ["aero.wind.sigma"], tmp_path, name="flight")
+    assert path.name == "sweep_aero_wind_sigma.png" and path.stat().st_size > 5000
