@@ -7,4 +7,8 @@
 - :mod:`.orbit`: the body's dynamics along the stroke, the periodic orbit by multiple shooting
   and its Floquet multipliers.
 - :mod:`.control`: the stroke-to-stroke flight controller (discrete LQR on the stroke map).
+- :mod:`.trim`: all of it in one call (``flapwing trim``, ``trim.json``).
+- :mod:`.setup`: an experiment's ``[flight]`` table as a closed loop about the trim (e9).
+
+The equations (F1–F6) and what they show are in docs/icarus.md.
 """

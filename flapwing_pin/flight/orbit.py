@@ -192,7 +192,7 @@ class Orbit:
     initial_state: np.ndarray  # (13,) body state at t = 0 (stroke phase 0)
     residual: float  # relative periodicity defect |x(T) ⊖ x(0)| / scale
     steps_per_period: int
-    iterations: int
+    iterations: int  # the solver's evaluations of the defects
     free: tuple = field(default=())
 
     @property
@@ -245,8 +245,8 @@ def averaged_trim(dyn: BodyDynamics, frequency: float, start: StrokeParameters, 
 
 def find_orbit(dyn: BodyDynamics, frequency: float, start: StrokeParameters, *,
                pitch: float = 0.0, free=("amplitude", "twist", "sweep"), segments: int = 4,
-               steps_per_period: int = 400, tolerance: float = 1e-10,
-               max_iterations: int = 40, initial_state=None, _debug=False) -> Orbit:
+               steps_per_period: int = 400, max_iterations: int = 40,
+               initial_state=None) -> Orbit:
     """The symmetric trim orbit by multiple shooting (Levenberg–Marquardt, scipy).
 
     The orbit of mirror-symmetric strokes stays in the longitudinal plane, so the unknowns are
@@ -254,8 +254,9 @@ def find_orbit(dyn: BodyDynamics, frequency: float, start: StrokeParameters, *,
     its position, which the translation symmetry leaves free: it is pinned at the origin, and
     its pitch, pinned at ``pitch``) and the ``free`` stroke parameters; the equations are the
     longitudinal defects between consecutive segments, the last one closing the period: a
-    square system with three free parameters (``frequency`` may be one of them).
-    Shooting Jacobians come from forward differences, segment by segment.
+    square system with three free parameters (``frequency`` may be one of them). The solver
+    takes the Jacobian by forward differences; ``max_iterations`` bounds its evaluations at
+    that many Jacobians' worth.
     """
     for name in free:
         if name not in PARAMETER_NAMES + ("frequency",):
@@ -277,6 +278,7 @@ def find_orbit(dyn: BodyDynamics, frequency: float, start: StrokeParameters, *,
         guesses.append(dyn.flow(guesses[-1], (s - 1) / frequency / segments,
                                 1.0 / frequency / segments, law0, n_seg))
     z0 = np.zeros(3 + 6 * (segments - 1) + len(free))
+
     def unpack(z):
         p = p0.copy()
         freq = frequency
@@ -295,26 +297,21 @@ def find_orbit(dyn: BodyDynamics, frequency: float, start: StrokeParameters, *,
             states.append(retract(guesses[s], delta))
         return states, StrokeParameters.from_vector(p), freq
 
-    def defects(z, with_ends=False):
+    def defects(z):
         states, params, freq = unpack(z)
         law = dyn.law(freq, params)
         period = 1.0 / freq
-        out, ends = [], []
+        out = []
         for s in range(segments):
             end = dyn.flow(states[s], s * period / segments, period / segments, law, n_seg)
-            ends.append(end)
             out.append(local(states[(s + 1) % segments], end)[lon])
-        res = np.concatenate(out) / _scale(x_start)
-        return (res, ends) if with_ends else res
+        return np.concatenate(out) / _scale(x_start)
 
-    if _debug:
-        return defects, unpack, np.zeros(3 + 6 * (segments - 1) + len(free))
     sol = least_squares(defects, z0, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14,
                         max_nfev=max_iterations * (z0.size + 1), x_scale=1.0)
     states, params, freq = unpack(sol.x)
-    orbit = Orbit(freq, params, states[0], float(np.linalg.norm(sol.fun)), steps_per_period,
-                  int(sol.nfev), tuple(free))
-    return orbit
+    return Orbit(freq, params, states[0], float(np.linalg.norm(sol.fun)), steps_per_period,
+                 int(sol.nfev), tuple(free))
 
 
 def orbit_states(dyn: BodyDynamics, orbit: Orbit, refine: int = 1):
@@ -342,28 +339,4 @@ def monodromy(dyn: BodyDynamics, orbit: Orbit, steps: int | None = None,
         plus = dyn.flow(retract(x0, d), 0.0, orbit.period, law, steps)
         minus = dyn.flow(retract(x0, -d), 0.0, orbit.period, law, steps)
         out[:, j] = (local(x0, plus) - local(x0, minus)) / (2 * eps)
-    return out
-
-
-def parameter_sensitivity(dyn: BodyDynamics, orbit: Orbit, steps: int | None = None,
-                          eps: float = 1e-6) -> np.ndarray:
-    """``∂x(T)/∂p`` (12 × 6): one stroke blended from the trim to ``p* + δp`` (eq. F1).
-
-    The stroke starts on the orbit with the trim as the previous stroke's parameters, so this
-    is the input matrix of the stroke-to-stroke map for parameters changed at a stroke start.
-    """
-    steps = steps or orbit.steps_per_period
-    x0 = orbit.initial_state
-    trim = orbit.parameters.vector()
-    out = np.empty((12, len(PARAMETER_NAMES)))
-    for j in range(len(PARAMETER_NAMES)):
-        ends = []
-        for sign in (1.0, -1.0):
-            law = StrokeTrajectory(dyn.model, orbit.frequency, orbit.parameters)
-            p = trim.copy()
-            p[j] += sign * eps
-            # Stroke 1 blends from the trim (stroke 0) to p: integrate it from t = T.
-            law.set_stroke(1, p)
-            ends.append(dyn.flow(x0, orbit.period, orbit.period, law, steps))
-        out[:, j] = (local(x0, ends[0]) - local(x0, ends[1])) / (2 * eps)
     return out
