@@ -1,7 +1,8 @@
-"""``python -m flapwing_pin.sim.compiled``: compile the kernel now (the Makefile's install does).
+"""``python -m flapwing_pin.sim.compiled``: compile the kernels now (the Makefile's install does).
 
-One short run compiles everything: every experiment uses the same kernel, whatever its model,
-law or integrator.
+One short run compiles the closed loop: every experiment uses the same kernel, whatever its
+model, law or integrator. One step of Icarus's body along the stroke compiles the flight
+kernel (``flapwing trim``, e9's trim).
 """
 
 import sys
@@ -16,7 +17,27 @@ def main() -> int:
     result = build_simulation(load_experiment("e3", ["simulation.duration=0.002"])).run()
     print(f"simulation kernel ready ({result.info['backend']['name']}) in "
           f"{time.perf_counter() - start:.1f} s")
-    return 0 if result.info["backend"]["name"] == "compiled" else 1
+    if result.info["backend"]["name"] != "compiled":
+        return 1
+    start = time.perf_counter()
+    _flight_step()
+    print(f"flight kernel ready in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _flight_step() -> None:
+    from ...aero.coefficients import stall_coefficients
+    from ...aero.quasi_steady import QuasiSteadyAero
+    from ...flight.orbit import CompiledBodyDynamics, body_state
+    from ...flight.stroke import StrokeParameters
+    from ...model import load_prototype
+
+    model = load_prototype("icarus", fixed_base=False)
+    dyn = CompiledBodyDynamics(model, QuasiSteadyAero(model, wind=(-8.0, 0.0, 0.0)),
+                               stall_coefficients())
+    law = dyn.law(3.8, StrokeParameters())
+    dyn.rate(0.0, body_state(), law)
+    dyn.flow(body_state(), 0.0, 1e-3, law, 1)
 
 
 if __name__ == "__main__":
