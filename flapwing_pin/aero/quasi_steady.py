@@ -69,6 +69,14 @@ class Wind:
             )
         return value
 
+    @property
+    def mean(self) -> np.ndarray | None:
+        """The mean wind [m/s]: the constant vector, a gust's or turbulence's mean, else None."""
+        if self._const is not None:
+            return self._const
+        mean = getattr(self._func, "mean", None)
+        return None if mean is None else as_vector(mean, 3, "wind mean")
+
     def describe(self) -> dict:
         """The wind as JSON-serialisable data: its vector, its model's parameters, or its repr."""
         if self._const is not None:

@@ -27,7 +27,7 @@ import pinocchio as pin
 from scipy.optimize import least_squares
 
 from ..errors import FlapwingValueError
-from .stroke import PARAMETER_NAMES, STROKE_JOINTS, StrokeParameters, StrokeTrajectory
+from .stroke import PARAMETER_NAMES, StrokeParameters, StrokeTrajectory
 
 #: Names of the 12 chart coordinates.
 STATE_NAMES = ("x", "y", "z", "θx", "θy", "θz", "u", "v", "w", "p", "q", "r")
@@ -128,14 +128,13 @@ class CompiledBodyDynamics(BodyDynamics):
         n, nv = self.nj, model.nv
         self._work = np.zeros(3 * n + 7 + n + 2 * nv + 6 + 7 + n)
         self._stages = np.zeros((5, 13))
-        self._home = model.home()[-n:].copy()
-        self._idx = np.array([model.joint_names.index(j) for j in STROKE_JOINTS], dtype=float)
 
     @staticmethod
-    def _law(law: StrokeTrajectory, k: int) -> np.ndarray:
-        from ..sim.compiled.stroke import stroke_law
+    def _law(law: StrokeTrajectory, k: int):
+        """The kernel's stroke law for stroke ``k``: its window, home pose, joint indices."""
+        from ..sim.compiled.stroke import stroke_law, stroke_tables
 
-        return stroke_law(law, k)
+        return (stroke_law(law, k), *stroke_tables(law))
 
     def rate(self, t, x, law):
         """``dx/dt`` (13,), compiled."""
@@ -144,7 +143,7 @@ class CompiledBodyDynamics(BodyDynamics):
         dx = np.empty(13)
         k = law.stroke_index(t)
         if not _kernel.body_rate(self._model, self._truth, self._air, self._hats,
-                                 self._law(law, k), self._home, self._idx, float(t),
+                                 *self._law(law, k), float(t),
                                  np.array(x, dtype=float), self._work, dx):
             raise FlapwingValueError(f"the mass matrix is not positive definite at t = {t}")
         return dx
@@ -166,7 +165,7 @@ class CompiledBodyDynamics(BodyDynamics):
             else:
                 count = max(1, int(round(((k + 1) * law.period - t) / h)))
             ran = _kernel.body_flow(self._model, self._truth, self._air, self._hats,
-                                    self._law(law, k), self._home, self._idx, t, h, count, x,
+                                    *self._law(law, k), t, h, count, x,
                                     self._work, self._stages)
             if ran < count:
                 raise FlapwingValueError(

@@ -41,13 +41,6 @@ class FlightSetup:
                 "outer_loop": "off" if self.supervisor is None else "lqr"}
 
 
-def mean_wind(wind) -> np.ndarray:
-    """The mean of an experiment's wind (a vector, a gust or a turbulence model)."""
-    if isinstance(wind, (np.ndarray, tuple, list)):
-        return np.asarray(wind, dtype=float)
-    return np.asarray(wind.mean, dtype=float)
-
-
 def trim_for(model, sections, coefficients, airspeed: float, frequency: float, rho: float,
              weights, input_weight: float) -> TrimAnalysis:
     """:func:`~.trim.analyse`, computed once per process for the same arguments."""
@@ -70,12 +63,13 @@ def prepare_flight(flight, model, aero, coefficients, dt: float) -> FlightSetup:
     if "theta1" not in model.joint_names or not model.floating:
         raise FlapwingValueError(f"[flight] needs Icarus in free flight; {model.name} has "
                                  f"joints {list(model.joint_names)}")
-    wind = mean_wind(aero.wind._const if aero.wind._const is not None else aero.wind._func)
-    airspeed = float(-wind[0])
+    wind = aero.wind.mean
+    airspeed = float("nan") if wind is None else float(-wind[0])
     if not (airspeed > 0 and abs(wind[1]) < 1e-12 and abs(wind[2]) < 1e-12):
         raise FlapwingValueError(
             f"[flight] flies level along +x into a head wind: aero.wind's mean must be "
-            f"[-U, 0, 0] with U > 0 (the airspeed), got {wind.tolist()}")
+            f"[-U, 0, 0] with U > 0 (the airspeed), got "
+            f"{None if wind is None else wind.tolist()}")
     analysis = trim_for(model, aero.sections, coefficients, airspeed, flight.frequency_hz, aero.rho,
                         flight.state_weights, flight.input_weight)
     orbit = analysis.orbit

@@ -19,6 +19,7 @@ with the quintic ``σ(φ) = 10φ³ − 15φ⁴ + 6φ⁵`` of the stroke phase ``
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, fields
 
@@ -107,7 +108,18 @@ class StrokeTrajectory(Trajectory):
         self._idx = [names.index(j) for j in STROKE_JOINTS]
         self._home = model.home()[-model.n_joints:].copy()
         self._schedule = {0: parameters.vector()}
+        self._strokes = [0]  # the strokes set, sorted
         self._trim = parameters
+
+    @property
+    def home(self) -> np.ndarray:
+        """The joints' home pose, the reference of sweep and twist [rad]."""
+        return self._home
+
+    @property
+    def joint_indices(self) -> list:
+        """Where θ1, θ3, θ4, θ5, θ6 (:data:`STROKE_JOINTS`) are among the joints."""
+        return self._idx
 
     @property
     def trim(self) -> StrokeParameters:
@@ -122,14 +134,15 @@ class StrokeTrajectory(Trajectory):
         """Parameters of stroke ``k`` (a :class:`StrokeParameters` or an array)."""
         p = (parameters.vector() if isinstance(parameters, StrokeParameters)
              else as_vector(parameters, len(PARAMETER_NAMES), "stroke parameters"))
-        self._schedule[int(k)] = np.array(p, dtype=float)
+        k = int(k)
+        if k not in self._schedule:
+            bisect.insort(self._strokes, k)
+        self._schedule[k] = np.array(p, dtype=float)
 
     def parameters(self, k: int) -> np.ndarray:
         """The parameter vector in force for stroke ``k``."""
-        if k in self._schedule:
-            return self._schedule[k]
-        earlier = [j for j in self._schedule if j <= k]
-        return self._schedule[max(earlier)] if earlier else self._schedule[min(self._schedule)]
+        i = bisect.bisect_right(self._strokes, k) - 1
+        return self._schedule[self._strokes[max(i, 0)]]
 
     def blended(self, t: float):
         """``p(t), ṗ(t), p̈(t)``: the parameters blended within the stroke of ``t``."""

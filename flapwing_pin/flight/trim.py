@@ -176,21 +176,19 @@ class TrimAnalysis:
         }
 
 
-def stroke_means(dyn, orbit: Orbit, wind=None) -> dict:
-    """Stroke means on the orbit: altitude [m], pitch and roll [deg], airspeed [m/s]."""
-    _, states = orbit_states(dyn, orbit)
-    return _means(states[:-1], np.asarray(wind if wind is not None else
-                                          dyn.aero.wind.at(0.0, np.zeros((1, 3)))[0]))
+def orbit_means(dyn, orbit: Orbit) -> dict:
+    """Stroke means on the orbit: altitude [m], pitch and roll [deg], airspeed [m/s].
 
+    The same means :func:`~.loads.stroke_means` takes of a flight, over the orbit's period.
+    """
+    from .loads import stroke_means
 
-def _means(states: np.ndarray, wind: np.ndarray) -> dict:
-    from .loads import roll_pitch_yaw, world_velocity
-
-    rpy = roll_pitch_yaw(states[:, 3:7])
-    air = world_velocity(states[:, 3:7], states[:, 7:10]) - wind
-    return {"altitude_m": float(states[:, 2].mean()), "pitch_deg": float(np.degrees(
-        rpy[:, 1].mean())), "roll_deg": float(np.degrees(rpy[:, 0].mean())),
-        "airspeed_mps": float(np.linalg.norm(air, axis=1).mean())}
+    times, states = orbit_states(dyn, orbit)
+    wind = dyn.aero.wind
+    (row,) = stroke_means(times, states[:, :7], states[:, 7:],
+                          lambda t: wind.at(t, np.zeros((1, 3)))[0], orbit.period)
+    return dict(zip(("altitude_m", "pitch_deg", "roll_deg", "airspeed_mps"), map(float, row[1:]),
+                    strict=True))
 
 
 def analyse(model: RobotModel | None = None, *, airspeed: float = DEFAULT_AIRSPEED,
@@ -244,7 +242,7 @@ def analyse(model: RobotModel | None = None, *, airspeed: float = DEFAULT_AIRSPE
     timings["linearisation"] = time.perf_counter() - start - sum(timings.values())
     gain = lqr_gain(az, bz, state_weights, input_weight)
     closed = np.linalg.eigvals(az - bz @ gain)
-    means = stroke_means(dyn, orbit)
+    means = orbit_means(dyn, orbit)
     timings["total"] = time.perf_counter() - start
     return TrimAnalysis(airspeed, orbit, pitch, averaged, stroke_map, gain,
                         np.linalg.eigvals(stroke_map.A), closed[np.argsort(-np.abs(closed))],

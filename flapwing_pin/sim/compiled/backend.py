@@ -18,14 +18,14 @@ import time
 import numpy as np
 
 from ...flight.control import StrokeController
-from ...flight.stroke import STROKE_JOINTS, StrokeTrajectory
+from ...flight.stroke import StrokeTrajectory
 from .. import peaks
 from ..integrators import ExplicitRungeKutta, get_integrator
 from ..result import SimulationResult, run_info
 from ..trajectory import ConstantTrajectory, SinusoidTrajectory
 from . import _jit, laws, loop
 from .records import LOOP, NEXT_STEP, PIVOTS, ROWS, Buffer, Loop, LoopSystem
-from .stroke import LAW_SIZE, N_STROKE_JOINTS, stroke_law
+from .stroke import LAW_SIZE, N_STROKE_JOINTS, stroke_law, stroke_tables
 from .tables import (
     Unsupported,
     air_record,
@@ -42,12 +42,9 @@ log = logging.getLogger(__name__)
 BLOCK_STEPS = 2000
 
 
-def _stroke_region(trajectory, model) -> np.ndarray:
+def _stroke_region(trajectory) -> np.ndarray:
     """The stroke law's window (of stroke 0), home pose and joint indices, for the kernel."""
-    n = model.n_joints
-    home = model.home()[-n:]
-    idx = [model.joint_names.index(j) for j in STROKE_JOINTS]
-    return np.concatenate([stroke_law(trajectory, 0), home, np.array(idx, dtype=float)])
+    return np.concatenate([stroke_law(trajectory, 0), *stroke_tables(trajectory)])
 
 
 def _trajectory(trajectory, n: int) -> tuple[np.ndarray, float]:
@@ -162,7 +159,7 @@ class CompiledLoop:
         values = {
             "rk_a": rk_a, "rk_b": np.array(rk_b), "rk_c": np.array(rk_c), "ros_c": ros_c,
             "traj": traj, "lower": model.lower_limits,
-            **({"stroke": _stroke_region(sim.trajectory, model)}
+            **({"stroke": _stroke_region(sim.trajectory)}
                if type(sim.trajectory) is StrokeTrajectory else {}), "upper": model.upper_limits,
             "hat_nodes": hat_nodes, "x": np.concatenate([sim.q0, sim.v0, sim.omega0]),
             "peak": np.stack([np.full(n, peaks.EMPTY), np.full(n, np.nan)]),

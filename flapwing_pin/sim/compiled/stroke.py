@@ -24,6 +24,12 @@ def stroke_law(trajectory, k: int) -> np.ndarray:
                            trajectory.parameters(k - 1), trajectory.parameters(k)])
 
 
+def stroke_tables(trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """``(home, idx)`` of a StrokeTrajectory as the kernel reads them (indices as floats)."""
+    return (np.ascontiguousarray(trajectory.home, dtype=float),
+            np.array(trajectory.joint_indices, dtype=float))
+
+
 @kernel
 def stroke_into(law, home, idx, t, ref):
     """Rows of ``ref``: joint positions, velocities, accelerations of eq. F1 at ``t``.
