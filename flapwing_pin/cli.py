@@ -49,6 +49,16 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from err
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
 SUMMARY_HELP = (
     "The summary table: status (ok, diverged, failed, interrupted); settling [s], the time "
     "after which every joint's position and velocity errors stay within 5 %% of their largest "
@@ -316,7 +326,8 @@ def cmd_trim(args) -> int:
     model = load_prototype(args.prototype, fixed_base=False)
     say = None if args.quiet else (lambda message: print(f"trim: {message} ...",
                                                           file=sys.stderr))
-    analysis = analyse(model, airspeed=args.airspeed, frequency=args.frequency, progress=say)
+    analysis = analyse(model, airspeed=args.airspeed, frequency=args.frequency,
+                       updates=args.updates, progress=say)
     out = Path(args.out) if args.out else Path("out") / f"trim_{model.name}"
     paths = write_trim(analysis, out)
     data = analysis.to_json()
@@ -326,7 +337,8 @@ def cmd_trim(args) -> int:
     worst = max(abs(complex(*z)) for z in data["floquet_open_loop"])
     best = max(abs(complex(*z)) for z in data["floquet_closed_loop"])
     print(f"Floquet: largest |multiplier| {worst:.4g} open loop, {best:.4g} with the "
-          f"stroke-to-stroke LQR; controllable: {data['controllability']['controllable']}")
+          f"periodic LQR ({args.updates} update(s) per stroke); controllable: "
+          f"{data['controllability']['controllable']}")
     print(f"wrote {paths[0]} and {paths[1]} ({data['timings_s']['total']:.1f} s)")
     return 0
 
@@ -458,11 +470,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("trim", help="Icarus's level-flight trim orbit, Floquet multipliers and "
                                     "flight controller (trim.json)")
     p.add_argument("prototype", help="icarus, or the path of an Icarus-like .toml prototype")
-    p.add_argument("--airspeed", type=_positive_float, default=8.0,
+    p.add_argument("--airspeed", type=_positive_float, default=11.0,
                    help="level-flight airspeed, into a head wind of that speed [m/s] "
                         "(default: %(default)s)")
     p.add_argument("--frequency", type=_positive_float, default=3.8,
                    help="stroke frequency [Hz] (default: %(default)s)")
+    p.add_argument("--updates", type=_positive_int, default=16,
+                   help="updates of the stroke parameters per stroke by the flight controller, "
+                        "a divisor of 480 (default: %(default)s)")
     p.add_argument("--out", help="output folder (default: out/trim_<prototype>)")
     p.set_defaults(func=cmd_trim)
 

@@ -23,7 +23,7 @@ from flapwing_pin.flight.trim import analyse, multipliers_figure, write_trim
 from flapwing_pin.runner import run_experiment
 
 ROOT = Path(__file__).resolve().parent.parent
-STEADY = 'aero.wind={kind="steady", mean=[-8.0, 0.0, 0.0]}'
+STEADY = 'aero.wind={kind="steady", mean=[-11.0, 0.0, 0.0]}'
 CASES = (  # name, overrides, label
     ("steady_lqr", [STEADY], "steady wind, LQR"),
     ("steady_off", [STEADY, 'flight.outer_loop="off"'], "steady wind, outer loop off"),

@@ -41,29 +41,53 @@ def icarus():
             CompiledBodyDynamics(model, aero, coefficients))
 
 
-def _scheduled(model):
+def _scheduled(model, updates=1):
+    """A stroke law whose parameters change at update 1 and again, differently, at 3."""
     law = StrokeTrajectory(model, FREQ, StrokeParameters(amplitude=0.3, twist=-0.05,
-                                                         sweep=0.1))
-    law.set_stroke(1, StrokeParameters(amplitude=0.4, bias=0.05, sweep=0.0, twist=0.02,
-                                       sweep_diff=0.04, twist_diff=-0.03, pronation=0.1))
+                                                         sweep=0.1), updates)
+    law.set_update(1, StrokeParameters(amplitude=0.4, bias=0.05, sweep=0.0, twist=0.02,
+                                       sweep_diff=0.04, twist_diff=-0.03, pronation=0.1,
+                                       pronation_diff=-0.06))
+    law.set_update(3, StrokeParameters(amplitude=0.35, bias=-0.02, sweep=0.05, twist=0.0,
+                                       sweep_diff=-0.02, twist_diff=0.04, pronation=-0.1,
+                                       pronation_diff=0.05))
     return law
 
 
-def test_stroke_law_is_smooth_and_its_derivatives_match(icarus):
-    """Velocities and accelerations are the derivatives of the positions, across a blend."""
+@pytest.mark.parametrize("updates", [1, 4])
+def test_stroke_law_is_smooth_and_its_derivatives_match(icarus, updates):
+    """Velocities and accelerations are the derivatives of the positions, across blends."""
     model = icarus[0]
-    law = _scheduled(model)
+    law = _scheduled(model, updates)
     h = 1e-6
-    for t in np.linspace(0.0, 3 / FREQ, 37)[1:]:
+    # Away from the update times by more than h: there the jerk jumps, which central
+    # differences straddling one would see as an error of order h times the jump.
+    for t in np.linspace(0.0, 3 / FREQ, 37)[1:] + 1e-3:
         ref = law(t)
         np.testing.assert_allclose(ref.v, (law(t + h).q - law(t - h).q) / (2 * h), atol=1e-6)
         np.testing.assert_allclose(ref.a, (law(t + h).v - law(t - h).v) / (2 * h), atol=1e-3)
-    # Continuous at the stroke boundaries (the blend starts and ends with zero slope).
-    for k in (1, 2):
-        t = k / FREQ
+    # Continuous at the update times (each blend starts and ends with zero slope).
+    for k in range(1, 5):
+        t = k * law.update_period
         before, after = law(t - 1e-9), law(t + 1e-9)
         np.testing.assert_allclose(before.q, after.q, atol=1e-7)
-        np.testing.assert_allclose(before.v, after.v, atol=1e-6)
+        np.testing.assert_allclose(before.v, after.v, atol=1e-6 * updates)
+
+
+def test_updates_blend_within_their_interval(icarus):
+    """With N updates per stroke, interval j flies p_j from its end: the blend is T/N long."""
+    model = icarus[0]
+    law = _scheduled(model, 4)
+    names = list(model.joint_names)
+    i4, i6 = names.index("theta4"), names.index("theta6")
+    home = law.home
+    # At the end of interval 1 (t = 2 T/4) the parameters of update 1 are in force: θ4 − θ6 is
+    # 2 (Δw + ΔW cos 2πft), whatever the flapping does.
+    t = 2 * law.update_period - 1e-6
+    ref = law(t)
+    expected = 2 * (-0.03 + (-0.06) * math.cos(2 * math.pi * FREQ * t))
+    assert (ref.q[i4] - home[i4]) - (ref.q[i6] - home[i6]) == pytest.approx(expected, abs=1e-9)
+    assert law.update_index(t) == 1 and law.stroke_index(t) == 0
 
 
 def test_mirror_symmetric_stroke_gives_mirror_joints(icarus):
@@ -83,11 +107,15 @@ def test_bad_stroke_input_is_refused(icarus):
         StrokeTrajectory(model, 0.0, StrokeParameters())
     with pytest.raises(FlapwingValueError, match="Icarus"):
         StrokeTrajectory(load_prototype("daedalus"), FREQ, StrokeParameters())
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(FlapwingValueError, match="updates per stroke"):
+            StrokeTrajectory(model, FREQ, StrokeParameters(), bad)
 
 
-def test_compiled_body_dynamics_equal_the_numpy_reference(icarus):
+@pytest.mark.parametrize("updates", [1, 4])
+def test_compiled_body_dynamics_equal_the_numpy_reference(icarus, updates):
     model, reference, compiled = icarus
-    law = _scheduled(model)
+    law = _scheduled(model, updates)
     rng = np.random.default_rng(3)
     for t in rng.uniform(0.0, 3 / FREQ, 6):
         x = body_state(rng.uniform(-0.3, 0.3), rng.normal(0, 0.5, 3), rng.normal(0, 0.5, 3),

@@ -18,16 +18,27 @@ from scipy.integrate import solve_ivp
 from flapwing_pin.aero.coefficients import stall_coefficients
 from flapwing_pin.aero.quasi_steady import QuasiSteadyAero
 from flapwing_pin.cli import main
-from flapwing_pin.flight.control import controllability
+from flapwing_pin.flight.control import (
+    closed_loop_multipliers,
+    controllability,
+    linearise,
+    lqr_gain,
+)
 from flapwing_pin.flight.loads import FLIGHT_GOALS
-from flapwing_pin.flight.orbit import CompiledBodyDynamics, local, periodicity_defect, retract
+from flapwing_pin.flight.orbit import (
+    CompiledBodyDynamics,
+    local,
+    monodromy,
+    periodicity_defect,
+    retract,
+)
 from flapwing_pin.flight.setup import trim_for
 from flapwing_pin.flight.trim import neutral_subspace
 from flapwing_pin.model import load_prototype
 from flapwing_pin.runner import run_experiment
 
-AIRSPEED = 8.0  # [m/s]
-STEADY = 'aero.wind={kind="steady", mean=[-8.0, 0.0, 0.0]}'
+AIRSPEED = 11.0  # [m/s]
+STEADY = 'aero.wind={kind="steady", mean=[-11.0, 0.0, 0.0]}'
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +51,8 @@ def trim():
 
     flight = FlightConfig()
     analysis = trim_for(model, aero.sections, coefficients, AIRSPEED, flight.frequency_hz,
-                        aero.rho, flight.state_weights, flight.input_weight)
+                        aero.rho, flight.state_weights, flight.input_weight,
+                        flight.updates_per_stroke)
     return analysis, CompiledBodyDynamics(model, aero, coefficients)
 
 
@@ -83,7 +95,8 @@ def test_monodromy_matches_an_independent_integration(trim):
         (local(orbit.initial_state, ends[j, 0]) - local(orbit.initial_state, ends[j, 1]))
         / (2 * eps) for j in range(12)])
     scale = np.abs(independent).max()
-    np.testing.assert_allclose(analysis.stroke_map.A, independent, rtol=0, atol=1e-5 * scale)
+    np.testing.assert_allclose(analysis.stroke_map.monodromy, independent, rtol=0,
+                               atol=1e-5 * scale)
 
 
 def test_symmetry_neutral_multipliers_are_one(trim):
@@ -93,7 +106,7 @@ def test_symmetry_neutral_multipliers_are_one(trim):
     lateral drift ``U T`` per stroke per radian (a Jordan block), which is checked too.
     """
     analysis, _ = trim
-    neutral = neutral_subspace(analysis.stroke_map.A, analysis.orbit, AIRSPEED)
+    neutral = neutral_subspace(analysis.stroke_map.monodromy, analysis.orbit, AIRSPEED)
     assert neutral["fit_residual"] < 1e-6
     np.testing.assert_allclose(neutral["multipliers"], 1.0, atol=1e-6)
     assert neutral["heading_drift_m"] == pytest.approx(AIRSPEED * analysis.orbit.period,
@@ -110,9 +123,25 @@ def test_stroke_map_is_controllable_and_the_lqr_stabilises_it(trim):
     report = controllability(az, bz)
     assert report["controllable"] and report["stabilisable"]
     assert np.abs(analysis.closed_loop).max() < 0.99
-    # Without the lateral inputs (differential sweep and twist) the lateral modes are lost.
-    lateral_off = controllability(az, bz[:, [0, 1, 2, 3, 6]])
+    # Without the lateral inputs (differential sweep, twist and pronation) the lateral modes
+    # are lost.
+    lateral_off = controllability(az, bz[..., [0, 1, 2, 3, 6]])
     assert not lateral_off["stabilisable"]
+
+
+def test_updates_within_the_stroke_split_the_monodromy(trim):
+    """With N updates per stroke, the phase transition matrices multiply to the monodromy."""
+    analysis, dyn = trim
+    split = linearise(dyn, analysis.orbit, updates=4)
+    assert split.A.shape == (4, 12, 12)
+    whole = monodromy(dyn, analysis.orbit)
+    np.testing.assert_allclose(split.monodromy, whole, rtol=0,
+                               atol=1e-6 * np.abs(whole).max())
+    az, bz = split.augmented()
+    gains = lqr_gain(az, bz)
+    assert gains.shape == (4, 8, 22)
+    assert np.abs(closed_loop_multipliers(az, bz, gains)).max() < 0.99
+    assert controllability(az, bz)["stabilisable"]
 
 
 def test_trim_command_writes_trim_json(tmp_path, capsys):
@@ -127,9 +156,9 @@ def test_trim_command_writes_trim_json(tmp_path, capsys):
     assert main(["trim", "daedalus", "--out", str(tmp_path / "d")]) == 2
 
 
-def _fly(tmp_path, name, outer_loop):
+def _fly(tmp_path, name, outer_loop, *settings):
     run = run_experiment("e9", [STEADY, "simulation.duration=6.0",
-                                f'flight.outer_loop="{outer_loop}"'],
+                                f'flight.outer_loop="{outer_loop}"', *settings],
                          out_dir=tmp_path / name, progress=False, figures=False)
     return run.metrics["flight"]
 
@@ -143,12 +172,14 @@ def test_outer_loop_holds_level_flight_and_without_it_the_bird_departs(tmp_path)
     assert any(left[key] is None or left[key] > goal for key, goal in FLIGHT_GOALS.items())
 
 
-def test_flight_runs_agree_on_both_backends(tmp_path):
+@pytest.mark.parametrize("updates", [1, 4])
+def test_flight_runs_agree_on_both_backends(tmp_path, updates):
     """The stroke law and the outer loop in the compiled kernel: the NumPy path's run."""
     runs = {}
     for backend in ("compiled", "numpy"):
         runs[backend] = run_experiment(
-            "e9", [STEADY, "simulation.duration=0.6", f'simulation.backend="{backend}"'],
+            "e9", [STEADY, "simulation.duration=0.6", f'simulation.backend="{backend}"',
+                   f"flight.updates_per_stroke={updates}"],
             out_dir=tmp_path / backend, progress=False, figures=False).result
     a, b = runs["compiled"], runs["numpy"]
     assert a.info["backend"]["name"] == "compiled"
@@ -162,3 +193,9 @@ def test_bad_flight_input_is_refused(tmp_path):
     assert main(["run", "e9", "--dry-run", "--set",
                  'aero.wind={kind="steady", mean=[0.0, -8.0, 0.0]}']) == 2
     assert main(["run", "e3", "--dry-run", "--set", "flight.frequency_hz=3.0"]) == 2
+    assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=0"]) == 2
+    assert main(["run", "e9", "--out", str(tmp_path / "u7"), "--set",
+                 "flight.updates_per_stroke=7", "--quiet"]) == 2
+    with pytest.raises(SystemExit) as usage:
+        main(["trim", "icarus", "--updates", "0"])
+    assert usage.value.code == 2

@@ -336,6 +336,25 @@ def stroke_means(t, q, v, wind, period: float) -> np.ndarray:
     return np.array(rows).reshape(-1, 5)
 
 
+def _gust_floor(wind, starts, period: float, samples: int = 64) -> float:
+    """Largest stroke-mean change of the wind speed at the body, over the strokes ``starts``.
+
+    On the orbit the body holds its place over the ground (it flies into a head wind of its
+    airspeed), so this is the airspeed error of a bird that held its orbit exactly: the part
+    of ``airspeed_error_max_mps`` that only following the gusts could remove.
+    """
+    mean = wind.mean
+    if mean is None or starts.size == 0:
+        return float("nan")
+    speed = float(np.linalg.norm(mean))
+    worst = 0.0
+    for start in starts:
+        times = start + (np.arange(samples) + 0.5) * period / samples
+        speeds = [np.linalg.norm(wind.at(t, np.zeros((1, 3)))[0]) for t in times]
+        worst = max(worst, abs(float(np.mean(speeds)) - speed))
+    return worst
+
+
 def flight_errors(sim, result) -> dict:
     """The ``flight`` metrics: stroke-mean errors against the orbit's, after a settling time."""
     ref = sim.flight
@@ -359,6 +378,7 @@ def flight_errors(sim, result) -> dict:
                                    orbit["airspeed_mps"]])
     for key, column in zip(FLIGHT_GOALS, errors.T, strict=True):
         out[key] = float(column.max())
+    out["airspeed_gust_max_mps"] = _gust_floor(aero.wind, late[:, 0], ref["period_s"])
     out["holds_goals"] = bool(result.status == "ok" and all(
         out[key] <= goal for key, goal in FLIGHT_GOALS.items()))
     supervisor = sim.supervisor

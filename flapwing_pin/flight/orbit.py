@@ -131,7 +131,7 @@ class CompiledBodyDynamics(BodyDynamics):
 
     @staticmethod
     def _law(law: StrokeTrajectory, k: int):
-        """The kernel's stroke law for stroke ``k``: its window, home pose, joint indices."""
+        """The kernel's stroke law for update interval ``k``: window, home pose, joint indices."""
         from ..sim.compiled.stroke import stroke_law, stroke_tables
 
         return (stroke_law(law, k), *stroke_tables(law))
@@ -141,7 +141,7 @@ class CompiledBodyDynamics(BodyDynamics):
         from . import _kernel
 
         dx = np.empty(13)
-        k = law.stroke_index(t)
+        k = law.update_index(t)
         if not _kernel.body_rate(self._model, self._truth, self._air, self._hats,
                                  *self._law(law, k), float(t),
                                  np.array(x, dtype=float), self._work, dx):
@@ -149,7 +149,7 @@ class CompiledBodyDynamics(BodyDynamics):
         return dx
 
     def flow(self, x, t0, duration, law, steps):
-        """``x(t0 + duration)``: RK4 with ``steps`` steps, compiled, stroke by stroke."""
+        """``x(t0 + duration)``: RK4 with ``steps`` steps, compiled, update interval by interval."""
         from . import _kernel
 
         h = duration / steps
@@ -157,13 +157,13 @@ class CompiledBodyDynamics(BodyDynamics):
         done = 0
         while done < steps:
             t = t0 + done * h
-            k = law.stroke_index(t + 0.5 * h)
-            last = law.stroke_index(t0 + duration - 0.5 * h)
+            k = law.update_index(t + 0.5 * h)
+            last = law.update_index(t0 + duration - 0.5 * h)
             if all(np.array_equal(law.parameters(j), law.parameters(k))
                    for j in range(k + 1, last + 1)):
-                count = steps - done  # no change of parameters after stroke k
+                count = steps - done  # no change of parameters after interval k
             else:
-                count = max(1, int(round(((k + 1) * law.period - t) / h)))
+                count = max(1, int(round(((k + 1) * law.update_period - t) / h)))
             ran = _kernel.body_flow(self._model, self._truth, self._air, self._hats,
                                     *self._law(law, k), t, h, count, x,
                                     self._work, self._stages)

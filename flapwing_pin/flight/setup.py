@@ -17,6 +17,7 @@ from ..errors import FlapwingValueError
 from .control import StrokeController
 from .orbit import CompiledBodyDynamics, orbit_states, retract
 from .stroke import StrokeTrajectory
+from .trim import STEPS_PER_PERIOD as TRIM_STEPS
 from .trim import TrimAnalysis, analyse
 
 _CACHE: dict[str, TrimAnalysis] = {}
@@ -38,19 +39,21 @@ class FlightSetup:
         return {"period_s": self.analysis.orbit.period, "means": self.analysis.means,
                 "evaluated_after_s": self.evaluated_after,
                 "parameters_deg": self.analysis.orbit.parameters.as_degrees(),
-                "outer_loop": "off" if self.supervisor is None else "lqr"}
+                "outer_loop": "off" if self.supervisor is None else "lqr",
+                "updates_per_stroke": self.trajectory.updates}
 
 
 def trim_for(model, sections, coefficients, airspeed: float, frequency: float, rho: float,
-             weights, input_weight: float) -> TrimAnalysis:
+             weights, input_weight: float, updates: int = 1) -> TrimAnalysis:
     """:func:`~.trim.analyse`, computed once per process for the same arguments."""
     key = json.dumps([model.describe(), [(s.name, s.area, s.ac) for s in sections], airspeed,
-                      frequency, coefficients.describe(), rho, list(weights), input_weight],
-                     default=str)
+                      frequency, coefficients.describe(), rho, list(weights), input_weight,
+                      updates], default=str)
     if key not in _CACHE:
         _CACHE[key] = analyse(model, airspeed=airspeed, frequency=frequency,
                               coefficients=coefficients, rho=rho, sections=sections,
-                              state_weights=weights, input_weight=input_weight)
+                              state_weights=weights, input_weight=input_weight,
+                              updates=updates)
     return _CACHE[key]
 
 
@@ -70,10 +73,15 @@ def prepare_flight(flight, model, aero, coefficients, dt: float) -> FlightSetup:
             f"[flight] flies level along +x into a head wind: aero.wind's mean must be "
             f"[-U, 0, 0] with U > 0 (the airspeed), got "
             f"{None if wind is None else wind.tolist()}")
+    if TRIM_STEPS % flight.updates_per_stroke:
+        raise FlapwingValueError(
+            f"flight.updates_per_stroke must divide {TRIM_STEPS} (the trim's steps per stroke), "
+            f"got {flight.updates_per_stroke}")
     analysis = trim_for(model, aero.sections, coefficients, airspeed, flight.frequency_hz, aero.rho,
-                        flight.state_weights, flight.input_weight)
+                        flight.state_weights, flight.input_weight, flight.updates_per_stroke)
     orbit = analysis.orbit
-    trajectory = StrokeTrajectory(model, orbit.frequency, orbit.parameters)
+    trajectory = StrokeTrajectory(model, orbit.frequency, orbit.parameters,
+                                  flight.updates_per_stroke)
     # Off the orbit: pitched nose up (about −y) and slower through the air (world x).
     x0 = retract(orbit.initial_state, np.concatenate(
         [np.zeros(4), [-math.radians(flight.pitch_offset_deg)], np.zeros(7)]))

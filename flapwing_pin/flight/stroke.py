@@ -4,17 +4,22 @@ One stroke of period ``T = 1/f`` moves Icarus's five joints as::
 
     θ1 = b + A sin(2π f t)                          (flapping: bias b, amplitude A)
     θ3 = θ3_home + s + Δs,   θ5 = θ5_home + s − Δs   (hand-wing sweep, symmetric and differential)
-    θ4 = θ4_home + w + Δw + W cos(2π f t),   θ6 = θ6_home + w − Δw + W cos(2π f t)
+    θ4 = θ4_home + w + Δw + (W + ΔW) cos(2π f t),
+    θ6 = θ6_home + w − Δw + (W − ΔW) cos(2π f t)
                                            (hand-wing twist: symmetric, differential, and the
-                                            pronation W in phase with the flapping velocity)
+                                            pronation W, ΔW in phase with the flapping velocity)
 
-The seven numbers ``p = (A, b, s, w, Δs, Δw, W)`` are the stroke parameters. With ``Δs = Δw = 0``
-the two wings mirror each other (θ3 = θ5 and θ4 = θ6 is the mirror pose). A flight controller
-changes ``p`` once per stroke; to keep the joint motion smooth (positions, velocities and
-accelerations continuous) stroke ``k`` blends from the previous stroke's parameters to its own
-with the quintic ``σ(φ) = 10φ³ − 15φ⁴ + 6φ⁵`` of the stroke phase ``φ ∈ [0, 1)``::
+The eight numbers ``p = (A, b, s, w, Δs, Δw, W, ΔW)`` are the stroke parameters. The
+differential ones act on the two wings oppositely: ``Δw`` changes their lift in opposite
+senses (mostly a rolling moment), ``ΔW`` their thrust (mostly a yawing moment; Icarus has one
+flapping actuator, so it has no differential amplitude). With ``Δs = Δw = ΔW = 0`` the two
+wings mirror each other (θ3 = θ5 and θ4 = θ6 is the mirror pose). A flight controller
+changes ``p`` ``N`` times per stroke (``N`` = ``updates``, 1 by default: once per stroke), at the
+update times ``t_j = j T / N``; to keep the joint motion smooth (positions, velocities and
+accelerations continuous) update interval ``j`` blends from the previous interval's parameters to
+its own with the quintic ``σ(φ) = 10φ³ − 15φ⁴ + 6φ⁵`` of its phase ``φ ∈ [0, 1)``::
 
-    p(t) = p_{k−1} + (p_k − p_{k−1}) σ(φ),   φ = f t − k.
+    p(t) = p_{j−1} + (p_j − p_{j−1}) σ(φ),   φ = N f t − j.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ from ..sim.trajectory import Trajectory
 
 #: The stroke parameters, in the order of :meth:`StrokeParameters.vector`.
 PARAMETER_NAMES = ("amplitude", "bias", "sweep", "twist", "sweep_diff", "twist_diff",
-                   "pronation")
+                   "pronation", "pronation_diff")
 #: The joints a stroke moves, in Icarus's joint order.
 STROKE_JOINTS = ("theta1", "theta3", "theta4", "theta5", "theta6")
 
@@ -48,6 +53,7 @@ class StrokeParameters:
     sweep_diff: float = 0.0
     twist_diff: float = 0.0
     pronation: float = 0.0
+    pronation_diff: float = 0.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -88,13 +94,16 @@ class StrokeTrajectory(Trajectory):
     frequency
         Stroke frequency f [Hz].
     parameters
-        The parameters of every stroke until changed (the trim).
+        The parameters of every update interval until changed (the trim).
+    updates
+        ``N``, the update intervals per stroke (each ``T / N`` long).
 
-    :meth:`set_stroke` fixes the parameters of one stroke (a flight controller calls it at the
-    start of each stroke); strokes never set keep the latest parameters set before them.
+    :meth:`set_update` fixes the parameters of one update interval (a flight controller calls
+    it at the start of each); intervals never set keep the latest parameters set before them.
     """
 
-    def __init__(self, model, frequency: float, parameters: StrokeParameters):
+    def __init__(self, model, frequency: float, parameters: StrokeParameters,
+                 updates: int = 1):
         names = list(model.joint_names)
         missing = [j for j in STROKE_JOINTS if j not in names]
         if missing:
@@ -102,13 +111,20 @@ class StrokeTrajectory(Trajectory):
                                      f"; {model.name} lacks {missing}")
         if not (math.isfinite(frequency) and frequency > 0):
             raise FlapwingValueError(f"stroke frequency must be > 0 Hz, got {frequency}")
+        if isinstance(updates, bool) or not isinstance(updates, (int, np.integer)) or updates < 1:
+            raise FlapwingValueError(f"updates per stroke must be an integer >= 1, got {updates!r}")
         self.n = model.n_joints
         self.frequency = float(frequency)
         self.period = 1.0 / self.frequency
+        self.updates = int(updates)
+        #: Length of one update interval, ``T / N`` [s].
+        self.update_period = self.period / self.updates
+        #: Update intervals per second, ``N f`` [Hz].
+        self.update_frequency = self.frequency * self.updates
         self._idx = [names.index(j) for j in STROKE_JOINTS]
         self._home = model.home()[-model.n_joints:].copy()
         self._schedule = {0: parameters.vector()}
-        self._strokes = [0]  # the strokes set, sorted
+        self._set = [0]  # the update intervals set, sorted
         self._trim = parameters
 
     @property
@@ -130,35 +146,39 @@ class StrokeTrajectory(Trajectory):
         """The stroke ``k`` that time ``t`` falls in (``k T ≤ t < (k+1) T``)."""
         return int(math.floor(t * self.frequency + 1e-9))
 
-    def set_stroke(self, k: int, parameters) -> None:
-        """Parameters of stroke ``k`` (a :class:`StrokeParameters` or an array)."""
+    def update_index(self, t: float) -> int:
+        """The update interval ``j`` that time ``t`` falls in (``j T/N ≤ t < (j+1) T/N``)."""
+        return int(math.floor(t * self.update_frequency + 1e-9))
+
+    def set_update(self, j: int, parameters) -> None:
+        """Parameters of update interval ``j`` (a :class:`StrokeParameters` or an array)."""
         p = (parameters.vector() if isinstance(parameters, StrokeParameters)
              else as_vector(parameters, len(PARAMETER_NAMES), "stroke parameters"))
-        k = int(k)
-        if k not in self._schedule:
-            bisect.insort(self._strokes, k)
-        self._schedule[k] = np.array(p, dtype=float)
+        j = int(j)
+        if j not in self._schedule:
+            bisect.insort(self._set, j)
+        self._schedule[j] = np.array(p, dtype=float)
 
-    def parameters(self, k: int) -> np.ndarray:
-        """The parameter vector in force for stroke ``k``."""
-        i = bisect.bisect_right(self._strokes, k) - 1
-        return self._schedule[self._strokes[max(i, 0)]]
+    def parameters(self, j: int) -> np.ndarray:
+        """The parameter vector in force for update interval ``j``."""
+        i = bisect.bisect_right(self._set, j) - 1
+        return self._schedule[self._set[max(i, 0)]]
 
     def blended(self, t: float):
-        """``p(t), ṗ(t), p̈(t)``: the parameters blended within the stroke of ``t``."""
-        k = self.stroke_index(t)
-        new, old = self.parameters(k), self.parameters(k - 1)
-        if k <= 0 or np.array_equal(new, old):
+        """``p(t), ṗ(t), p̈(t)``: the parameters blended within the update interval of ``t``."""
+        j = self.update_index(t)
+        new, old = self.parameters(j), self.parameters(j - 1)
+        if j <= 0 or np.array_equal(new, old):
             zero = np.zeros_like(new)
             return new, zero, zero
-        s, ds, dds = _smoothstep(t * self.frequency - k)
+        f = self.update_frequency
+        s, ds, dds = _smoothstep(t * f - j)
         jump = new - old
-        f = self.frequency
         return old + jump * s, jump * ds * f, jump * dds * f * f
 
     def __call__(self, t):
         """Joint positions, velocities and accelerations at ``t`` (eq. F1)."""
-        (amp, bias, sweep, twist, dsw, dtw, pron), dp, ddp = self.blended(t)
+        (amp, bias, sweep, twist, dsw, dtw, pron, dpron), dp, ddp = self.blended(t)
         w = 2 * math.pi * self.frequency
         sn, cs = math.sin(w * t), math.cos(w * t)
         q, v, a = self._home.copy(), np.zeros(self.n), np.zeros(self.n)
@@ -170,13 +190,14 @@ class StrokeTrajectory(Trajectory):
             q[i] += (sweep if base == 2 else twist) + sign * (dsw if diff == 4 else dtw)
             v[i] = dp[base] + sign * dp[diff]
             a[i] = ddp[base] + sign * ddp[diff]
-        for i in (i4, i6):
-            q[i] += pron * cs
-            v[i] += dp[6] * cs - pron * w * sn
-            a[i] += ddp[6] * cs - 2 * dp[6] * w * sn - pron * w * w * cs
+        for i, sign in ((i4, 1.0), (i6, -1.0)):
+            wp, dwp, ddwp = pron + sign * dpron, dp[6] + sign * dp[7], ddp[6] + sign * ddp[7]
+            q[i] += wp * cs
+            v[i] += dwp * cs - wp * w * sn
+            a[i] += ddwp * cs - 2 * dwp * w * sn - wp * w * w * cs
         return Reference(q, v, a)
 
     def settings(self):
         """The law, its frequency and the starting parameters."""
         return {"kind": "icarus_stroke", "frequency_hz": self.frequency,
-                "parameters_deg": self._trim.as_degrees()}
+                "updates_per_stroke": self.updates, "parameters_deg": self._trim.as_degrees()}

@@ -22,6 +22,7 @@ from .control import (
     DEFAULT_INPUT_WEIGHT,
     DEFAULT_STATE_WEIGHTS,
     StrokeMap,
+    closed_loop_multipliers,
     controllability,
     linearise,
     lqr_gain,
@@ -38,8 +39,10 @@ from .orbit import (
 )
 from .stroke import PARAMETER_NAMES, StrokeParameters
 
-DEFAULT_AIRSPEED = 8.0  # [m/s]
+DEFAULT_AIRSPEED = 11.0  # [m/s] a gull's cruising speed (docs/rulings.md R33)
 DEFAULT_FREQUENCY = 3.8  # [Hz]
+#: RK4 steps per stroke of the trim's integrations.
+STEPS_PER_PERIOD = 480
 #: The trim's free stroke parameters (with the body pitch from the averaged trim).
 TRIM_FREE = ("amplitude", "pronation", "sweep")
 #: Where the averaged trim starts (the pronation makes the shooting converge: without it the
@@ -139,7 +142,7 @@ class TrimAnalysis:
     stroke_map: StrokeMap
     gain: np.ndarray
     open_loop: np.ndarray  # (12,) complex
-    closed_loop: np.ndarray  # (19,) complex
+    closed_loop: np.ndarray  # (22,) complex
     controllability: dict
     means: dict  # stroke means on the orbit (altitude, pitch, roll, airspeed)
     timings: dict = field(default_factory=dict)
@@ -167,11 +170,15 @@ class TrimAnalysis:
             "stroke_means": self.means,
             "floquet_open_loop": [[float(z.real), float(z.imag)] for z in self.open_loop],
             "floquet_closed_loop": [[float(z.real), float(z.imag)] for z in self.closed_loop],
-            "modes": modes(self.stroke_map.A),
-            "neutral": neutral_subspace(self.stroke_map.A, orbit, self.airspeed),
+            "modes": modes(self.stroke_map.monodromy),
+            "neutral": neutral_subspace(self.stroke_map.monodromy, orbit, self.airspeed),
             "controllability": self.controllability,
-            "controller": {"kind": "stroke-to-stroke discrete LQR", "inputs": list(
-                PARAMETER_NAMES), "gain": self.gain.tolist()},
+            "controller": {"kind": "periodic discrete LQR on the stroke parameters",
+                           "updates_per_stroke": self.stroke_map.updates,
+                           "inputs": list(PARAMETER_NAMES),
+                           "gain": self.gain.tolist(),
+                           "gain_layout": "one 8 x 22 matrix (inputs x augmented state) "
+                                          "per update phase"},
             "timings_s": self.timings,
         }
 
@@ -193,20 +200,25 @@ def orbit_means(dyn, orbit: Orbit) -> dict:
 
 def analyse(model: RobotModel | None = None, *, airspeed: float = DEFAULT_AIRSPEED,
             frequency: float = DEFAULT_FREQUENCY, coefficients: CoefficientModel | None = None,
-            rho: float | None = None, sections=None, steps_per_period: int = 480,
+            rho: float | None = None, sections=None, steps_per_period: int = STEPS_PER_PERIOD,
             segments: int = 4,
             state_weights=DEFAULT_STATE_WEIGHTS, input_weight: float = DEFAULT_INPUT_WEIGHT,
-            progress=None) -> TrimAnalysis:
+            updates: int = 16, progress=None) -> TrimAnalysis:
     """Trim, Floquet multipliers and LQR of Icarus's level flight at ``airspeed``.
 
     ``model``: Icarus's floating model (default: the packaged one); ``coefficients``: the
     truth (default: the stall model). Level flight along +x into a head wind of ``airspeed``.
-    ``progress(message)`` is told each step.
+    ``updates``: the controller's updates of the stroke parameters per stroke (a divisor of
+    ``steps_per_period``). ``progress(message)`` is told each step.
     """
     if not (math.isfinite(airspeed) and airspeed > 0):
         raise FlapwingValueError(f"airspeed must be > 0 m/s, got {airspeed}")
     if not (math.isfinite(frequency) and frequency > 0):
         raise FlapwingValueError(f"stroke frequency must be > 0 Hz, got {frequency}")
+    if (isinstance(updates, bool) or not isinstance(updates, (int, np.integer)) or updates < 1
+            or steps_per_period % updates):
+        raise FlapwingValueError(f"updates per stroke must be a divisor of steps_per_period "
+                                 f"({steps_per_period}), got {updates!r}")
     model = model or load_prototype("icarus", fixed_base=False)
     coefficients = coefficients or stall_coefficients()
     kwargs = {} if rho is None else {"rho": rho}
@@ -237,16 +249,16 @@ def analyse(model: RobotModel | None = None, *, airspeed: float = DEFAULT_AIRSPE
     defects = {str(steps_per_period): periodicity_defect(dyn, orbit),
                str(2 * steps_per_period): periodicity_defect(dyn, orbit, 2 * steps_per_period)}
     say("monodromy and stroke-map sensitivities")
-    stroke_map = linearise(dyn, orbit)
+    stroke_map = linearise(dyn, orbit, updates)
     az, bz = stroke_map.augmented()
     timings["linearisation"] = time.perf_counter() - start - sum(timings.values())
     gain = lqr_gain(az, bz, state_weights, input_weight)
-    closed = np.linalg.eigvals(az - bz @ gain)
     means = orbit_means(dyn, orbit)
     timings["total"] = time.perf_counter() - start
     return TrimAnalysis(airspeed, orbit, pitch, averaged, stroke_map, gain,
-                        np.linalg.eigvals(stroke_map.A), closed[np.argsort(-np.abs(closed))],
-                        controllability(az, bz), means, timings, defects)
+                        np.linalg.eigvals(stroke_map.monodromy),
+                        closed_loop_multipliers(az, bz, gain), controllability(az, bz), means,
+                        timings, defects)
 
 
 def multipliers_figure(analysis: TrimAnalysis, path) -> None:

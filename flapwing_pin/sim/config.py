@@ -327,15 +327,18 @@ class FlightConfig:
 
     frequency_hz: Number = setting(3.8, "stroke frequency of the trim", "Hz", gt=0.0)
     outer_loop: Literal["lqr", "off"] = setting(
-        "lqr", "the stroke-to-stroke LQR, or off (every stroke flies the trim)")
+        "lqr", "the periodic LQR on the stroke parameters, or off (every stroke flies the trim)")
+    updates_per_stroke: Integer = setting(
+        16, "times per stroke the outer loop updates the stroke parameters (a divisor of 480, "
+        "the trim's steps per stroke)", ge=1, le=480)
     pitch_offset_deg: Number = setting(0.0, "initial pitch off the orbit, nose up", "deg")
     airspeed_offset: Number = setting(0.0, "initial airspeed off the orbit", "m/s")
     evaluated_after_s: Number = setting(2.0, "flight metrics: maxima over the strokes after "
                                              "this time", "s", ge=0.0)
     state_weights: tuple[Weight, Weight, Weight, Weight, Weight, Weight, Weight, Weight,
                          Weight, Weight, Weight, Weight] = setting(
-        (0.1, 0.1, 10.0, 10.0, 10.0, 10.0, 1.0, 1.0, 1.0, 0.1, 0.1, 0.1),
-        "LQR weights of (x, y, z, θx, θy, θz, u, v, w, p, q, r) at the stroke start",
+        (0.1, 0.1, 10.0, 10.0, 10.0, 10.0, 100.0, 1.0, 1.0, 0.1, 0.1, 0.1),
+        "LQR weights of (x, y, z, θx, θy, θz, u, v, w, p, q, r) at each update",
         "1/m², 1/rad², s²/m², s²/rad²")
     input_weight: Positive = setting(1000.0, "LQR weight of the stroke parameters' changes",
                                      "1/rad²")

@@ -116,8 +116,8 @@ class CompiledLoop:
         pred_rec = model_record(controller.model, None) if approximate else plant_rec
         self.system = LoopSystem(plant_rec, ctrl_rec, pred_rec, law, truth, air)
         self.loop = self._loop(shared, approximate, n, nq, nv, p, law_aero)
-        # Stroke law: the next stroke whose window the kernel does not have yet.
-        self._strokes = 1 if stroke else None
+        # Stroke law: the next update interval whose window the kernel does not have yet.
+        self._updates = 1 if stroke else None
 
     def _loop(self, shared, approximate, n, nq, nv, p, law_aero) -> Loop:
         sim, settings = self.sim, self.sim.settings
@@ -205,8 +205,8 @@ class CompiledLoop:
         try:
             while code == loop.RUNNING:
                 stop = int(lp.ints[NEXT_STEP]) + block
-                if self._strokes is not None:
-                    stop = min(stop, self._stroke_step(int(lp.ints[NEXT_STEP])))
+                if self._updates is not None:
+                    stop = min(stop, self._update_step(int(lp.ints[NEXT_STEP])))
                 if feed is not None and feed.next_step >= 0:
                     stop = min(stop, feed.next_step + 1)
                 code = loop.run_block(system, lp, stop)
@@ -234,16 +234,16 @@ class CompiledLoop:
         result.info["backend"] = {"name": "compiled", "fallback": None}
         return result
 
-    def _stroke_step(self, step: int) -> int:
-        """Prepare the stroke starting in step ``step`` (if any); the next such step.
+    def _update_step(self, step: int) -> int:
+        """Prepare the update interval starting in step ``step`` (if any); the next such step.
 
-        The step ``j`` holding the start of stroke ``k`` (``j·dt + dt ≥ kT``) is where the
-        outer loop decides stroke ``k`` (as on the NumPy path) and where the kernel's window of
-        the stroke law moves to stroke ``k``.
+        The step ``j`` holding the start of interval ``k`` (``j·dt + dt ≥ k T/N``) is where the
+        outer loop decides interval ``k`` (as on the NumPy path) and where the kernel's window
+        of the stroke law moves to interval ``k``.
         """
         sim, lp = self.sim, self.loop
         traj, dt = sim.trajectory, sim.settings.dt
-        k = self._strokes
+        k = self._updates
         if step >= self._decision(k):
             if sim.supervisor is not None:
                 x = Buffer.region(lp.buf, lp.info[0]["o_x"], int(lp.info[0]["nx"]))
@@ -251,13 +251,13 @@ class CompiledLoop:
                 sim.supervisor(step * dt, x[:nq].copy(), x[nq : nq + nv].copy())
             start = int(lp.info[0]["o_stroke"])
             lp.buf[start : start + LAW_SIZE] = stroke_law(traj, k)
-            self._strokes = k = k + 1
+            self._updates = k = k + 1
         return self._decision(k)
 
     def _decision(self, k: int) -> int:
-        """The step holding the start of stroke ``k``."""
+        """The step holding the start of update interval ``k``."""
         dt = self.sim.settings.dt
-        return max(0, int(math.ceil((k * self.sim.trajectory.period - 1e-12) / dt)) - 1)
+        return max(0, int(math.ceil((k * self.sim.trajectory.update_period - 1e-12) / dt)) - 1)
 
     def series(self, first: int = 0, stop: int | None = None) -> dict:
         """Logged rows ``first`` to ``stop`` (default: all so far), as the NumPy path's series."""

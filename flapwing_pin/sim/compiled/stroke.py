@@ -1,10 +1,11 @@
 """Icarus's stroke law (docs/icarus.md eq. F1), compiled: the reference of flight runs.
 
-The law of a window of strokes is ``law = (f, k, P0, P1, P2)`` (7 parameters each, in
-:data:`flapwing_pin.flight.stroke.PARAMETER_NAMES` order): stroke ``k − 1`` blends P0 → P1,
-stroke ``k`` blends P1 → P2, earlier strokes fly P0 and later ones P2. A loop that updates the
-window before the step holding each stroke start evaluates every stage exactly as
-:class:`~flapwing_pin.flight.stroke.StrokeTrajectory` does.
+The law of a window of update intervals is ``law = (f, N f, j, P0, P1, P2)`` (stroke frequency,
+update frequency, then 8 parameters each, in :data:`flapwing_pin.flight.stroke.PARAMETER_NAMES`
+order): interval ``j − 1`` blends P0 → P1, interval ``j`` blends P1 → P2, earlier intervals fly P0
+and later ones P2. A loop that updates the window before the step holding each interval's
+start evaluates every stage exactly as :class:`~flapwing_pin.flight.stroke.StrokeTrajectory`
+does.
 """
 
 from __future__ import annotations
@@ -13,15 +14,16 @@ import numpy as np
 
 from ._jit import kernel
 
-NP = 7  # stroke parameters
-LAW_SIZE = 2 + 3 * NP
+NP = 8  # stroke parameters
+LAW_SIZE = 3 + 3 * NP
 N_STROKE_JOINTS = 5  # θ1, θ3, θ4, θ5, θ6
 
 
-def stroke_law(trajectory, k: int) -> np.ndarray:
-    """The kernel's law for the window of stroke ``k`` of a StrokeTrajectory."""
-    return np.concatenate([[trajectory.frequency, float(k)], trajectory.parameters(k - 2),
-                           trajectory.parameters(k - 1), trajectory.parameters(k)])
+def stroke_law(trajectory, j: int) -> np.ndarray:
+    """The kernel's law for the window of update interval ``j`` of a StrokeTrajectory."""
+    return np.concatenate([[trajectory.frequency, trajectory.update_frequency, float(j)],
+                           trajectory.parameters(j - 2), trajectory.parameters(j - 1),
+                           trajectory.parameters(j)])
 
 
 def stroke_tables(trajectory) -> tuple[np.ndarray, np.ndarray]:
@@ -37,25 +39,27 @@ def stroke_into(law, home, idx, t, ref):
     ``idx`` (floats) holds the indices of θ1, θ3, θ4, θ5, θ6 among the joints.
     """
     f = law[0]
-    k = law[1]
+    fb = law[1]
+    k = law[2]
     w = 2.0 * np.pi * f
-    stroke = np.floor(t * f + 1e-9)
-    # This stroke blends parameters a → b: P0 → P1 (stroke k − 1) or P1 → P2 (stroke k).
-    a, b = 2, 2  # offsets of the sets blended from and to
-    if stroke <= k - 2:
-        a, b = 2, 2
-    elif stroke == k - 1:
-        a, b = 2, 2 + NP
-    elif stroke == k:
-        a, b = 2 + NP, 2 + 2 * NP
+    interval = np.floor(t * fb + 1e-9)
+    # This interval blends parameters a → b: P0 → P1 (interval k − 1) or P1 → P2 (interval k).
+    p0, p1, p2 = 3, 3 + NP, 3 + 2 * NP  # offsets of the three sets
+    a, b = p0, p0  # offsets of the sets blended from and to
+    if interval <= k - 2:
+        a, b = p0, p0
+    elif interval == k - 1:
+        a, b = p0, p1
+    elif interval == k:
+        a, b = p1, p2
     else:
-        a, b = 2 + 2 * NP, 2 + 2 * NP
+        a, b = p2, p2
     s, ds, dds = 0.0, 0.0, 0.0
     if a != b:
-        p = min(max(t * f - stroke, 0.0), 1.0)
+        p = min(max(t * fb - interval, 0.0), 1.0)
         s = p * p * p * (10.0 - 15.0 * p + 6.0 * p * p)
-        ds = 30.0 * p * p * (1.0 - p) * (1.0 - p) * f
-        dds = 60.0 * p * (1.0 - p) * (1.0 - 2.0 * p) * f * f
+        ds = 30.0 * p * p * (1.0 - p) * (1.0 - p) * fb
+        dds = 60.0 * p * (1.0 - p) * (1.0 - 2.0 * p) * fb * fb
     n = home.size
     for i in range(n):
         ref[0, i] = home[i]
@@ -64,7 +68,6 @@ def stroke_into(law, home, idx, t, ref):
     sn, cs = np.sin(w * t), np.cos(w * t)
     amp, d_amp = law[a] + (law[b] - law[a]) * s, law[b] - law[a]
     bias, d_bias = law[a + 1] + (law[b + 1] - law[a + 1]) * s, law[b + 1] - law[a + 1]
-    pron, d_pron = law[a + 6] + (law[b + 6] - law[a + 6]) * s, law[b + 6] - law[a + 6]
     i1 = int(idx[0])
     ref[0, i1] += bias + amp * sn
     ref[1, i1] = d_bias * ds + d_amp * ds * sn + amp * w * cs
@@ -80,7 +83,10 @@ def stroke_into(law, home, idx, t, ref):
         ref[0, i] += start + jump * s
         ref[1, i] = jump * ds
         ref[2, i] = jump * dds
-        if slot % 2 == 0:  # twist joints: the pronation W cos(2π f t)
+        if slot % 2 == 0:  # twist joints: the pronation (W ± ΔW) cos(2π f t)
+            p_a = law[a + 6] + sign * law[a + 7]
+            d_pron = (law[b + 6] + sign * law[b + 7]) - p_a
+            pron = p_a + d_pron * s
             ref[0, i] += pron * cs
             ref[1, i] += d_pron * ds * cs - pron * w * sn
             ref[2, i] += d_pron * dds * cs - 2.0 * d_pron * ds * w * sn - pron * w * w * cs
