@@ -19,15 +19,18 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from flapwing_pin.flight.loads import FLIGHT_GOALS
 from flapwing_pin.flight.trim import analyse, multipliers_figure, write_trim
 from flapwing_pin.runner import run_experiment
+from flapwing_pin.sim.experiment import build_simulation, load_experiment
 
 ROOT = Path(__file__).resolve().parent.parent
 STEADY = 'aero.wind={kind="steady", mean=[-11.0, 0.0, 0.0]}'
 CASES = (  # name, overrides, label
     ("steady_lqr", [STEADY], "steady wind, LQR"),
     ("steady_off", [STEADY, 'flight.outer_loop="off"'], "steady wind, outer loop off"),
-    ("dryden_lqr", [], "Dryden σ = 0.5 m/s, LQR (e9)"),
+    ("dryden_lqr", [], "Dryden σ = 0.5 m/s, LQR 16 × per stroke (e9)"),
+    ("dryden_once", ["flight.updates_per_stroke=1"], "Dryden σ = 0.5 m/s, LQR once per stroke"),
     ("dryden_off", ['flight.outer_loop="off"'], "Dryden σ = 0.5 m/s, outer loop off"),
 )
 
@@ -69,8 +72,7 @@ def main(argv=None) -> int:
         run = run_experiment("e9", overrides + [f"simulation.duration={args.duration}"],
                              out_dir=out / name, progress=False, figures=False)
         flight = run.metrics["flight"]
-        keys = ("altitude_error_max_m", "pitch_error_max_deg", "roll_error_max_deg",
-                "airspeed_error_max_mps")
+        keys = tuple(FLIGHT_GOALS) + ("airspeed_gust_max_mps",)
         print(f"{name}: status {run.result.status}, holds goals {flight['holds_goals']}, "
               + ", ".join(f"{k} {flight[k]:.3g}" if flight[k] is not None else f"{k} —"
                           for k in keys)
@@ -81,8 +83,19 @@ def main(argv=None) -> int:
         for ax, col in zip(axes, range(1, 5), strict=True):
             ax.plot(rows[:, 0], rows[:, col], marker="o", ms=2, label=label)
     orbit = analysis.means
-    for ax, (key, ylabel) in zip(axes, columns, strict=True):
+    # The airspeed of a bird that held its orbit's ground track: the gusts' own share.
+    wind = build_simulation(load_experiment("e9")).plant.aero.wind
+    period = analysis.orbit.period
+    starts = np.arange(int(args.duration / period)) * period
+    held = [orbit["airspeed_mps"] + np.mean([np.linalg.norm(wind.at(t, np.zeros((1, 3)))[0])
+                                             for t in k + (np.arange(64) + 0.5) * period / 64])
+            - np.linalg.norm(wind.mean) for k in starts]
+    axes[3].plot(starts, held, color="black", lw=0.9, ls="-.",
+                 label="orbit's ground track held, e9's gusts")
+    for ax, (key, ylabel), goal in zip(axes, columns, FLIGHT_GOALS.values(), strict=True):
         ax.axhline(orbit[key], color="0.4", lw=0.8, ls="--", label="orbit")
+        ax.axhspan(orbit[key] - goal, orbit[key] + goal, color="0.85", zorder=0,
+                   label="goal band")
         ax.axvline(2.0, color="0.7", lw=0.8, ls=":")
         ax.set_xlabel("stroke start [s]")
         ax.set_ylabel(ylabel)
@@ -91,7 +104,7 @@ def main(argv=None) -> int:
     axes[1].set_ylim(orbit["pitch_deg"] - 20, orbit["pitch_deg"] + 20)
     axes[2].set_ylim(-20, 20)
     axes[3].set_ylim(orbit["airspeed_mps"] - 2, orbit["airspeed_mps"] + 2)
-    handles, labels = axes[0].get_legend_handles_labels()
+    handles, labels = axes[3].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=8)
     fig.suptitle("e9: Icarus's stroke means from 5° nose up and 0.5 m/s slow (goals after 2 s)",
                  fontsize=10)

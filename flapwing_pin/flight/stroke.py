@@ -1,4 +1,4 @@
-"""Icarus's stroke law and its stroke-to-stroke schedule (docs/icarus.md eq. F1).
+"""Icarus's stroke law and its schedule of parameter updates (docs/icarus.md eq. F1).
 
 One stroke of period ``T = 1/f`` moves Icarus's five joints as::
 

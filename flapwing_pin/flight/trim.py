@@ -2,8 +2,9 @@
 
 :func:`analyse` chains the steps of docs/icarus.md: the averaged trim (a start), the periodic
 orbit by multiple shooting, the monodromy matrix and its multipliers with their modes, the
-linearised stroke-to-stroke map, its controllability and the LQR gain with the closed-loop
-multipliers. :meth:`TrimAnalysis.to_json` is what ``flapwing trim`` writes to ``trim.json``.
+linearised map between the controller's updates, its controllability and the periodic LQR
+gains with the closed-loop multipliers. :meth:`TrimAnalysis.to_json` is what
+``flapwing trim`` writes to ``trim.json``.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from .orbit import (
 )
 from .stroke import PARAMETER_NAMES, StrokeParameters
 
-DEFAULT_AIRSPEED = 11.0  # [m/s] a gull's cruising speed (docs/rulings.md R33)
+DEFAULT_AIRSPEED = 11.0  # [m/s] a gull's cruising speed (docs/rulings.md R29)
 DEFAULT_FREQUENCY = 3.8  # [Hz]
 #: RK4 steps per stroke of the trim's integrations.
 STEPS_PER_PERIOD = 480
@@ -279,7 +280,8 @@ def multipliers_figure(analysis: TrimAnalysis, path) -> None:
     ax.scatter(ol.real, ol.imag, marker="x", s=60, color="#D55E00",
                label="open loop (prescribed stroke)")
     ax.scatter(cl.real, cl.imag, marker="o", s=30, facecolors="none", edgecolors="#0072B2",
-               label="closed loop (stroke-to-stroke LQR)")
+               label=f"closed loop (periodic LQR, {analysis.stroke_map.updates} updates "
+                     "per stroke)")
     ax.set_aspect("equal")
     ax.set_xlabel("Re λ [–]")
     ax.set_ylabel("Im λ [–]")
