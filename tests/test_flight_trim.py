@@ -156,8 +156,8 @@ def test_trim_command_writes_trim_json(tmp_path, capsys):
     assert main(["trim", "daedalus", "--out", str(tmp_path / "d")]) == 2
 
 
-def _fly(tmp_path, name, outer_loop, *settings):
-    run = run_experiment("e9", [STEADY, "simulation.duration=6.0",
+def _fly(tmp_path, name, outer_loop, *settings, wind=STEADY, duration=6.0):
+    run = run_experiment("e9", [wind, f"simulation.duration={duration}",
                                 f'flight.outer_loop="{outer_loop}"', *settings],
                          out_dir=tmp_path / name, progress=False, figures=False)
     return run.metrics["flight"]
@@ -170,6 +170,20 @@ def test_outer_loop_holds_level_flight_and_without_it_the_bird_departs(tmp_path)
     left = _fly(tmp_path, "off", "off")
     assert not left["holds_goals"]
     assert any(left[key] is None or left[key] > goal for key, goal in FLIGHT_GOALS.items())
+
+
+def test_outer_loop_holds_the_goals_in_turbulence(tmp_path):
+    """e9 in Dryden turbulence of σ = 0.25 m/s for 10 s: held with the periodic LQR, lost
+    without the outer loop and lost with the once-per-stroke LQR (docs/icarus.md §9, §10)."""
+    wind = "aero.wind.sigma=[0.25, 0.25, 0.25]"
+    held = _fly(tmp_path, "on", "lqr", wind=wind, duration=10.0)
+    assert held["holds_goals"], held
+    # The airspeed error is the controller's share beyond the gusts': within 0.1 m/s of them.
+    assert held["airspeed_error_max_mps"] <= held["airspeed_gust_max_mps"] + 0.1
+    for name, setting in (("off", None), ("once", "flight.updates_per_stroke=1")):
+        left = _fly(tmp_path, name, "off" if setting is None else "lqr",
+                    *([setting] if setting else []), wind=wind, duration=10.0)
+        assert not left["holds_goals"], (name, left)
 
 
 @pytest.mark.parametrize("updates", [1, 4])
