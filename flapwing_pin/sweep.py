@@ -282,6 +282,7 @@ def run_case(base: str, common: list, case: SweepCase) -> dict:
         flight = flight_errors(sim, result)
         row["holds_goals"] = flight["holds_goals"]
         row.update({key: flight[key] for key in FLIGHT_GOALS})
+        row["airspeed_gust_max_mps"] = flight["airspeed_gust_max_mps"]
     row["simulated_s"] = result.duration
     row["wall_time_s"] = metrics["wall_time_s"]
     row["real_time_factor"] = metrics["real_time_factor"]

@@ -2,7 +2,8 @@
 
 The periodic Riccati recursion is checked against scipy's time-invariant solver (a periodic
 system whose phases are all alike), against the cost it promises (the closed loop's summed
-stage costs from a state equal ``z₀ᵀ P₀ z₀``), and the lifted stroke map against stepping the
+stage costs from a state equal ``z₀ᵀ P₀ z₀``, and they are their own policy improvement), and
+the lifted stroke map against stepping the
 phases one by one. Seeded random systems; tolerances relative.
 """
 
@@ -57,11 +58,14 @@ def test_alike_phases_give_the_time_invariant_gain():
         np.testing.assert_allclose(k, reference, rtol=0, atol=1e-8 * np.abs(reference).max())
 
 
-def test_periodic_gain_delivers_the_cost_it_promises():
-    """``Σ z_jᵀ Q z_j + u_jᵀ R u_j`` of the closed loop from ``z₀`` equals ``z₀ᵀ P₀ z₀``.
+def test_periodic_gain_is_optimal():
+    """The gains are their own policy improvement, and no nearby gains cost less.
 
-    ``P₀`` is rebuilt from the gains by the recursion's fixed point (one more sweep), and the
-    cost summed by stepping the phases for as many strokes as it takes to converge.
+    ``P_i`` is the closed loop's cost-to-go under the returned gains (the periodic Lyapunov
+    recursion, independent of the Riccati sweep). Optimal gains are the greedy ones for their
+    own cost-to-go, ``K_i = (R + B_iᵀ P_{i+1} B_i)⁻¹ B_iᵀ P_{i+1} A_i`` (any other stabilising
+    gains change under this step); ``Σ z_jᵀ Q z_j + u_jᵀ R u_j`` summed along the closed loop
+    equals ``z₀ᵀ P₀ z₀``; and gains scaled up or down by 5 %, in one phase or all, cost more.
     """
     rng = np.random.default_rng(2)
     az, bz = _map(rng, 4).augmented()
@@ -73,13 +77,26 @@ def test_periodic_gain_delivers_the_cost_it_promises():
         for i in reversed(range(4)):
             closed = az[i] - bz[i] @ gains[i]
             p = q + gains[i].T @ r @ gains[i] + closed.T @ p @ closed
+    # p is P_0; the other phases' cost-to-go from one more backward sweep.
+    to_go = [None] * 4
+    nxt = p
+    for i in reversed(range(4)):
+        to_go[(i + 1) % 4] = nxt
+        closed = az[i] - bz[i] @ gains[i]
+        nxt = q + gains[i].T @ r @ gains[i] + closed.T @ nxt @ closed
+    for i in range(4):
+        ahead = to_go[(i + 1) % 4]
+        greedy = np.linalg.solve(r + bz[i].T @ ahead @ bz[i], bz[i].T @ ahead @ az[i])
+        np.testing.assert_allclose(greedy, gains[i], rtol=0,
+                                   atol=1e-8 * np.abs(gains[i]).max())
     z0 = rng.normal(0, 1, N_AUGMENTED)
     cost = _closed_loop_cost(az, bz, gains, z0, q, r)
     assert cost == pytest.approx(z0 @ p @ z0, rel=1e-9)
-    # Optimality: perturbing one phase's gain costs more.
-    worse = gains.copy()
-    worse[2] *= 1.05
-    assert _closed_loop_cost(az, bz, worse, z0, q, r) > cost
+    for scale in (0.95, 1.05):
+        one, every = gains.copy(), gains * scale
+        one[2] *= scale
+        assert _closed_loop_cost(az, bz, one, z0, q, r) > cost
+        assert _closed_loop_cost(az, bz, every, z0, q, r) > cost
     assert np.abs(closed_loop_multipliers(az, bz, gains)).max() < 1.0
 
 

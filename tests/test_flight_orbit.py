@@ -127,6 +127,11 @@ def test_compiled_body_dynamics_equal_the_numpy_reference(icarus, updates):
     a = reference.flow(x0, 0.0, 2 / FREQ, law, 200)
     b = compiled.flow(x0, 0.0, 2 / FREQ, law, 200)
     np.testing.assert_allclose(b, a, rtol=0, atol=1e-11)
+    # Steps that straddle the update times (a grid not aligned with them): the compiled flow
+    # must see both blends within such a step, as the NumPy law does.
+    a = reference.flow(x0, 0.0123, 2 / FREQ, law, 173)
+    b = compiled.flow(x0, 0.0123, 2 / FREQ, law, 173)
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-11)
 
 
 def test_chart_round_trip():

@@ -33,9 +33,10 @@ from flapwing_pin.flight.orbit import (
     retract,
 )
 from flapwing_pin.flight.setup import trim_for
-from flapwing_pin.flight.trim import neutral_subspace
+from flapwing_pin.flight.trim import STEPS_PER_PERIOD, neutral_subspace
 from flapwing_pin.model import load_prototype
 from flapwing_pin.runner import run_experiment
+from flapwing_pin.sim.config import TRIM_STEPS_PER_STROKE
 
 AIRSPEED = 11.0  # [m/s]
 STEADY = 'aero.wind={kind="steady", mean=[-11.0, 0.0, 0.0]}'
@@ -208,8 +209,11 @@ def test_bad_flight_input_is_refused(tmp_path):
                  'aero.wind={kind="steady", mean=[0.0, -8.0, 0.0]}']) == 2
     assert main(["run", "e3", "--dry-run", "--set", "flight.frequency_hz=3.0"]) == 2
     assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=0"]) == 2
-    assert main(["run", "e9", "--out", str(tmp_path / "u7"), "--set",
-                 "flight.updates_per_stroke=7", "--quiet"]) == 2
+    assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=7"]) == 2
+    # 480 updates per stroke at 3.8 Hz: an interval of 0.55 ms, under two steps of 0.5 ms.
+    assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=480"]) == 2
+    assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=8"]) == 0
+    assert TRIM_STEPS_PER_STROKE == STEPS_PER_PERIOD
     with pytest.raises(SystemExit) as usage:
         main(["trim", "icarus", "--updates", "0"])
     assert usage.value.code == 2

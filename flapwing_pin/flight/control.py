@@ -234,8 +234,10 @@ def lqr_gain(az, bz, state_weights=DEFAULT_STATE_WEIGHTS,
             p = 0.5 * (p + p.T)
         if np.linalg.norm(p - first) <= tol * np.linalg.norm(p):
             return gains
-    raise FlapwingValueError(f"the periodic Riccati recursion did not converge in {max_strokes} "
-                             "strokes: the flight is not stabilisable with these inputs")
+    raise FlapwingValueError(
+        f"the periodic Riccati recursion did not converge to {tol:g} in {max_strokes} strokes: "
+        "the flight may not be stabilisable with these inputs and weights (or raise "
+        "max_strokes, loosen tol)")
 
 
 def closed_loop_multipliers(az: np.ndarray, bz: np.ndarray, gains: np.ndarray) -> np.ndarray:

@@ -372,6 +372,7 @@ def flight_errors(sim, result) -> dict:
     if late.shape[0] == 0:
         for key in FLIGHT_GOALS:
             out[key] = None
+        out["airspeed_gust_max_mps"] = None
         out["holds_goals"] = False
         return out
     errors = np.abs(late[:, 1:] - [orbit["altitude_m"], orbit["pitch_deg"], orbit["roll_deg"],

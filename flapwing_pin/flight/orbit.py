@@ -157,13 +157,15 @@ class CompiledBodyDynamics(BodyDynamics):
         done = 0
         while done < steps:
             t = t0 + done * h
-            k = law.update_index(t + 0.5 * h)
+            # The window of the interval holding this step's end also holds the interval
+            # before it, so a step that straddles an update time sees both blends.
+            k = law.update_index(t + h * (1.0 - 1e-9))
             last = law.update_index(t0 + duration - 0.5 * h)
             if all(np.array_equal(law.parameters(j), law.parameters(k))
                    for j in range(k + 1, last + 1)):
                 count = steps - done  # no change of parameters after interval k
-            else:
-                count = max(1, int(round(((k + 1) * law.update_period - t) / h)))
+            else:  # the steps that end within interval k
+                count = max(1, int(math.floor(((k + 1) * law.update_period - t) / h + 1e-9)))
             ran = _kernel.body_flow(self._model, self._truth, self._air, self._hats,
                                     *self._law(law, k), t, h, count, x,
                                     self._work, self._stages)

@@ -44,7 +44,7 @@ class FlightSetup:
 
 
 def trim_for(model, sections, coefficients, airspeed: float, frequency: float, rho: float,
-             weights, input_weight: float, updates: int = 1) -> TrimAnalysis:
+             weights, input_weight: float, updates: int = 16) -> TrimAnalysis:
     """:func:`~.trim.analyse`, computed once per process for the same arguments."""
     key = json.dumps([model.describe(), [(s.name, s.area, s.ac) for s in sections], airspeed,
                       frequency, coefficients.describe(), rho, list(weights), input_weight,

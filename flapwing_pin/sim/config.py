@@ -321,6 +321,11 @@ class BodyConfig:
         (0.0,) * 6, "initial twist (linear, angular) in body axes", "m/s, rad/s")
 
 
+#: RK4 steps per stroke of the trim analysis (flapwing_pin.flight.trim.STEPS_PER_PERIOD; a test
+#: checks the two agree): the controller's updates per stroke must divide it.
+TRIM_STEPS_PER_STROKE = 480
+
+
 @dataclass(config=STRICT)
 class FlightConfig:
     """Level flight about Icarus's trim orbit: the airspeed is the head wind's mean speed."""
@@ -409,6 +414,16 @@ class ExperimentConfig:
                                  "(use flight.pitch_offset_deg, flight.airspeed_offset)")
             if self.trajectory != ThesisFlapping():
                 raise ValueError("[flight] flies the trim's stroke law: remove [trajectory]")
+            updates = self.flight.updates_per_stroke
+            if TRIM_STEPS_PER_STROKE % updates:
+                raise ValueError(f"flight.updates_per_stroke = {updates} must divide "
+                                 f"{TRIM_STEPS_PER_STROKE} (the trim's steps per stroke)")
+            interval = 1.0 / (self.flight.frequency_hz * updates)
+            if interval < 2 * self.simulation.dt:
+                raise ValueError(
+                    f"flight.updates_per_stroke = {updates} at {self.flight.frequency_hz} Hz "
+                    f"updates every {interval:.4g} s, less than two steps of simulation.dt = "
+                    f"{self.simulation.dt} s: use fewer updates or a smaller dt")
         return self
 
     @classmethod

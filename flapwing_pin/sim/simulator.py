@@ -159,7 +159,9 @@ class Simulation:
         self.experiment = None  # the experiment configuration this loop was built from
         self.area_override = None  # {"prototype": [...], "used": [...]} section areas [m²]
         # An outer loop called as supervisor(t, q, v) before every step (the flight controller
-        # of flapwing_pin.flight changes the stroke law between strokes); NumPy path only.
+        # of flapwing_pin.flight sets the stroke law's next update interval). The compiled path
+        # runs only that controller, calling it at the update times; other callables need the
+        # NumPy path.
         self.supervisor = None
         self.flight = None  # the trim orbit's stroke means a flight run is measured against
         self.noise = None

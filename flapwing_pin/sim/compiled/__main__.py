@@ -33,7 +33,7 @@ def _flight_step() -> None:
     from ...model import load_prototype
 
     model = load_prototype("icarus", fixed_base=False)
-    dyn = CompiledBodyDynamics(model, QuasiSteadyAero(model, wind=(-8.0, 0.0, 0.0)),
+    dyn = CompiledBodyDynamics(model, QuasiSteadyAero(model, wind=(-11.0, 0.0, 0.0)),
                                stall_coefficients())
     law = dyn.law(3.8, StrokeParameters())
     dyn.rate(0.0, body_state(), law)

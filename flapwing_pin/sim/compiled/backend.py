@@ -43,7 +43,7 @@ BLOCK_STEPS = 2000
 
 
 def _stroke_region(trajectory) -> np.ndarray:
-    """The stroke law's window (of stroke 0), home pose and joint indices, for the kernel."""
+    """The stroke law's window (of update interval 0), home pose and joint indices."""
     return np.concatenate([stroke_law(trajectory, 0), *stroke_tables(trajectory)])
 
 
