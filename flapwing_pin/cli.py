@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FlapwingError, FlapwingValueError
+from .flight import defaults as flight_defaults
 from .sim.integrators import INTEGRATORS
 from .spec import PROTOTYPE_NAMES
 
@@ -470,14 +471,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("trim", help="Icarus's level-flight trim orbit, Floquet multipliers and "
                                     "flight controller (trim.json)")
     p.add_argument("prototype", help="icarus, or the path of an Icarus-like .toml prototype")
-    p.add_argument("--airspeed", type=_positive_float, default=11.0,
+    p.add_argument("--airspeed", type=_positive_float, default=flight_defaults.AIRSPEED,
                    help="level-flight airspeed, into a head wind of that speed [m/s] "
                         "(default: %(default)s)")
-    p.add_argument("--frequency", type=_positive_float, default=3.8,
+    p.add_argument("--frequency", type=_positive_float, default=flight_defaults.FREQUENCY,
                    help="stroke frequency [Hz] (default: %(default)s)")
-    p.add_argument("--updates", type=_positive_int, default=16,
+    p.add_argument("--updates", type=_positive_int, default=flight_defaults.UPDATES_PER_STROKE,
                    help="updates of the stroke parameters per stroke by the flight controller, "
-                        "a divisor of 480 (default: %(default)s)")
+                        f"a divisor of {flight_defaults.STEPS_PER_PERIOD} "
+                        "(default: %(default)s)")
     p.add_argument("--out", help="output folder (default: out/trim_<prototype>)")
     p.set_defaults(func=cmd_trim)
 

@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from flapwing_pin.flight.loads import FLIGHT_GOALS
+from flapwing_pin.flight.loads import FLIGHT_GOALS, wind_speed_changes
 from flapwing_pin.flight.trim import analyse, multipliers_figure, write_trim
 from flapwing_pin.runner import run_experiment
 from flapwing_pin.sim.experiment import build_simulation, load_experiment
@@ -87,9 +87,7 @@ def main(argv=None) -> int:
     wind = build_simulation(load_experiment("e9")).plant.aero.wind
     period = analysis.orbit.period
     starts = np.arange(int(args.duration / period)) * period
-    held = [orbit["airspeed_mps"] + np.mean([np.linalg.norm(wind.at(t, np.zeros((1, 3)))[0])
-                                             for t in k + (np.arange(64) + 0.5) * period / 64])
-            - np.linalg.norm(wind.mean) for k in starts]
+    held = orbit["airspeed_mps"] + wind_speed_changes(wind, starts, period)
     axes[3].plot(starts, held, color="black", lw=0.9, ls="-.",
                  label="orbit's ground track held, e9's gusts")
     for ax, (key, ylabel), goal in zip(axes, columns, FLIGHT_GOALS.values(), strict=True):

@@ -33,10 +33,9 @@ from flapwing_pin.flight.orbit import (
     retract,
 )
 from flapwing_pin.flight.setup import trim_for
-from flapwing_pin.flight.trim import STEPS_PER_PERIOD, neutral_subspace
+from flapwing_pin.flight.trim import neutral_subspace
 from flapwing_pin.model import load_prototype
 from flapwing_pin.runner import run_experiment
-from flapwing_pin.sim.config import TRIM_STEPS_PER_STROKE
 
 AIRSPEED = 11.0  # [m/s]
 STEADY = 'aero.wind={kind="steady", mean=[-11.0, 0.0, 0.0]}'
@@ -213,7 +212,6 @@ def test_bad_flight_input_is_refused(tmp_path):
     # 480 updates per stroke at 3.8 Hz: an interval of 0.55 ms, under two steps of 0.5 ms.
     assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=480"]) == 2
     assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=8"]) == 0
-    assert TRIM_STEPS_PER_STROKE == STEPS_PER_PERIOD
     with pytest.raises(SystemExit) as usage:
         main(["trim", "icarus", "--updates", "0"])
     assert usage.value.code == 2

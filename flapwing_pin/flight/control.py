@@ -37,6 +37,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from ..errors import FlapwingValueError
+from . import defaults
 from .orbit import Orbit, local, retract
 from .stroke import PARAMETER_NAMES, StrokeParameters, StrokeTrajectory
 
@@ -45,13 +46,12 @@ N_STATE, N_INPUT = 12, len(PARAMETER_NAMES)
 INTEGRATED = (2, 0)
 N_AUGMENTED = N_STATE + N_INPUT + len(INTEGRATED)
 
-#: Default LQR weights: per chart coordinate (x, y, z, θx, θy, θz, u, v, w, p, q, r), then per
-#: stroke parameter of the previous interval. Position is held loosely, attitude, altitude
-#: and forward speed firmly; parameter changes cost by the square of radians.
-DEFAULT_STATE_WEIGHTS = (0.1, 0.1, 10.0, 10.0, 10.0, 10.0, 100.0, 1.0, 1.0, 0.1, 0.1, 0.1)
+#: Default LQR weights (:mod:`.defaults`): per chart coordinate, then per stroke parameter of
+#: the previous interval (the input weight); parameter changes cost by the square of radians.
+DEFAULT_STATE_WEIGHTS = defaults.STATE_WEIGHTS
 #: Weights of the summed altitude and fore-aft errors.
 DEFAULT_INTEGRAL_WEIGHTS = (1.0, 0.01)
-DEFAULT_INPUT_WEIGHT = 1000.0
+DEFAULT_INPUT_WEIGHT = defaults.INPUT_WEIGHT
 #: Largest change of each stroke parameter from the trim [rad].
 #: Order: amplitude, bias, sweep, twist, sweep_diff, twist_diff, pronation, pronation_diff.
 #: With the trim's sweep (17°) and pronation (−12°) these keep θ3, θ5 below 120° and θ4, θ6

@@ -336,23 +336,21 @@ def stroke_means(t, q, v, wind, period: float) -> np.ndarray:
     return np.array(rows).reshape(-1, 5)
 
 
-def _gust_floor(wind, starts, period: float, samples: int = 64) -> float:
-    """Largest stroke-mean change of the wind speed at the body, over the strokes ``starts``.
+def wind_speed_changes(wind, starts, period: float, samples: int = 64) -> np.ndarray:
+    """Per stroke starting at ``starts``: the stroke-mean wind speed at the body minus the mean's.
 
     On the orbit the body holds its place over the ground (it flies into a head wind of its
     airspeed), so this is the airspeed error of a bird that held its orbit exactly: the part
-    of ``airspeed_error_max_mps`` that only following the gusts could remove.
+    of the airspeed error that only following the gusts could remove. NaN without a mean wind.
     """
+    starts = np.asarray(starts, dtype=float)
     mean = wind.mean
-    if mean is None or starts.size == 0:
-        return float("nan")
+    if mean is None:
+        return np.full(starts.shape, np.nan)
     speed = float(np.linalg.norm(mean))
-    worst = 0.0
-    for start in starts:
-        times = start + (np.arange(samples) + 0.5) * period / samples
-        speeds = [np.linalg.norm(wind.at(t, np.zeros((1, 3)))[0]) for t in times]
-        worst = max(worst, abs(float(np.mean(speeds)) - speed))
-    return worst
+    offsets = (np.arange(samples) + 0.5) * period / samples
+    return np.array([np.mean([np.linalg.norm(wind.at(start + dt, np.zeros((1, 3)))[0])
+                              for dt in offsets]) - speed for start in starts])
 
 
 def flight_errors(sim, result) -> dict:
@@ -379,7 +377,8 @@ def flight_errors(sim, result) -> dict:
                                    orbit["airspeed_mps"]])
     for key, column in zip(FLIGHT_GOALS, errors.T, strict=True):
         out[key] = float(column.max())
-    out["airspeed_gust_max_mps"] = _gust_floor(aero.wind, late[:, 0], ref["period_s"])
+    out["airspeed_gust_max_mps"] = float(np.abs(wind_speed_changes(
+        aero.wind, late[:, 0], ref["period_s"])).max())
     out["holds_goals"] = bool(result.status == "ok" and all(
         out[key] <= goal for key, goal in FLIGHT_GOALS.items()))
     supervisor = sim.supervisor

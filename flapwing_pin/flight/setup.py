@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import FlapwingValueError
+from . import defaults
 from .control import StrokeController
 from .orbit import CompiledBodyDynamics, orbit_states, retract
 from .stroke import StrokeTrajectory
-from .trim import STEPS_PER_PERIOD as TRIM_STEPS
 from .trim import TrimAnalysis, analyse
 
 _CACHE: dict[str, TrimAnalysis] = {}
@@ -44,7 +44,8 @@ class FlightSetup:
 
 
 def trim_for(model, sections, coefficients, airspeed: float, frequency: float, rho: float,
-             weights, input_weight: float, updates: int = 16) -> TrimAnalysis:
+             weights, input_weight: float,
+             updates: int = defaults.UPDATES_PER_STROKE) -> TrimAnalysis:
     """:func:`~.trim.analyse`, computed once per process for the same arguments."""
     key = json.dumps([model.describe(), [(s.name, s.area, s.ac) for s in sections], airspeed,
                       frequency, coefficients.describe(), rho, list(weights), input_weight,
@@ -73,10 +74,6 @@ def prepare_flight(flight, model, aero, coefficients, dt: float) -> FlightSetup:
             f"[flight] flies level along +x into a head wind: aero.wind's mean must be "
             f"[-U, 0, 0] with U > 0 (the airspeed), got "
             f"{None if wind is None else wind.tolist()}")
-    if TRIM_STEPS % flight.updates_per_stroke:
-        raise FlapwingValueError(
-            f"flight.updates_per_stroke must divide {TRIM_STEPS} (the trim's steps per stroke), "
-            f"got {flight.updates_per_stroke}")
     analysis = trim_for(model, aero.sections, coefficients, airspeed, flight.frequency_hz, aero.rho,
                         flight.state_weights, flight.input_weight, flight.updates_per_stroke)
     orbit = analysis.orbit

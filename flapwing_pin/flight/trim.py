@@ -19,6 +19,7 @@ from ..aero.coefficients import CoefficientModel, stall_coefficients
 from ..aero.quasi_steady import QuasiSteadyAero
 from ..errors import FlapwingValueError
 from ..model import RobotModel, load_prototype
+from . import defaults
 from .control import (
     DEFAULT_INPUT_WEIGHT,
     DEFAULT_STATE_WEIGHTS,
@@ -40,10 +41,9 @@ from .orbit import (
 )
 from .stroke import PARAMETER_NAMES, StrokeParameters
 
-DEFAULT_AIRSPEED = 11.0  # [m/s] a gull's cruising speed (docs/rulings.md R29)
-DEFAULT_FREQUENCY = 3.8  # [Hz]
-#: RK4 steps per stroke of the trim's integrations.
-STEPS_PER_PERIOD = 480
+DEFAULT_AIRSPEED = defaults.AIRSPEED  # [m/s]
+DEFAULT_FREQUENCY = defaults.FREQUENCY  # [Hz]
+STEPS_PER_PERIOD = defaults.STEPS_PER_PERIOD
 #: The trim's free stroke parameters (with the body pitch from the averaged trim).
 TRIM_FREE = ("amplitude", "pronation", "sweep")
 #: Where the averaged trim starts (the pronation makes the shooting converge: without it the
@@ -204,7 +204,7 @@ def analyse(model: RobotModel | None = None, *, airspeed: float = DEFAULT_AIRSPE
             rho: float | None = None, sections=None, steps_per_period: int = STEPS_PER_PERIOD,
             segments: int = 4,
             state_weights=DEFAULT_STATE_WEIGHTS, input_weight: float = DEFAULT_INPUT_WEIGHT,
-            updates: int = 16, progress=None) -> TrimAnalysis:
+            updates: int = defaults.UPDATES_PER_STROKE, progress=None) -> TrimAnalysis:
     """Trim, Floquet multipliers and LQR of Icarus's level flight at ``airspeed``.
 
     ``model``: Icarus's floating model (default: the packaged one); ``coefficients``: the

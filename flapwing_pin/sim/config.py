@@ -22,6 +22,7 @@ from ..aero.basis import END_POLICIES, THESIS_NODES_DEG
 from ..aero.coefficients import StallCoefficients
 from ..aero.quasi_steady import AIR_DENSITY, THESIS_WIND
 from ..aero.wind import DrydenTurbulence, SineGust
+from ..flight import defaults as _FLIGHT
 from ..schema import (
     NAME_PATTERN,
     STRICT,
@@ -321,32 +322,29 @@ class BodyConfig:
         (0.0,) * 6, "initial twist (linear, angular) in body axes", "m/s, rad/s")
 
 
-#: RK4 steps per stroke of the trim analysis (flapwing_pin.flight.trim.STEPS_PER_PERIOD; a test
-#: checks the two agree): the controller's updates per stroke must divide it.
-TRIM_STEPS_PER_STROKE = 480
-
-
 @dataclass(config=STRICT)
 class FlightConfig:
     """Level flight about Icarus's trim orbit: the airspeed is the head wind's mean speed."""
 
-    frequency_hz: Number = setting(3.8, "stroke frequency of the trim", "Hz", gt=0.0)
+    frequency_hz: Number = setting(_FLIGHT.FREQUENCY, "stroke frequency of the trim", "Hz",
+                                   gt=0.0)
     outer_loop: Literal["lqr", "off"] = setting(
         "lqr", "the periodic LQR on the stroke parameters, or off (every stroke flies the trim)")
     updates_per_stroke: Integer = setting(
-        16, "times per stroke the outer loop updates the stroke parameters (a divisor of 480, "
-        "the trim's steps per stroke)", ge=1, le=480)
+        _FLIGHT.UPDATES_PER_STROKE, "times per stroke the outer loop updates the stroke "
+        f"parameters (a divisor of {_FLIGHT.STEPS_PER_PERIOD}, the trim's steps per stroke)",
+        ge=1, le=_FLIGHT.STEPS_PER_PERIOD)
     pitch_offset_deg: Number = setting(0.0, "initial pitch off the orbit, nose up", "deg")
     airspeed_offset: Number = setting(0.0, "initial airspeed off the orbit", "m/s")
     evaluated_after_s: Number = setting(2.0, "flight metrics: maxima over the strokes after "
                                              "this time", "s", ge=0.0)
     state_weights: tuple[Weight, Weight, Weight, Weight, Weight, Weight, Weight, Weight,
                          Weight, Weight, Weight, Weight] = setting(
-        (0.1, 0.1, 10.0, 10.0, 10.0, 10.0, 100.0, 1.0, 1.0, 0.1, 0.1, 0.1),
+        _FLIGHT.STATE_WEIGHTS,
         "LQR weights of (x, y, z, θx, θy, θz, u, v, w, p, q, r) at each update",
         "1/m², 1/rad², s²/m², s²/rad²")
-    input_weight: Positive = setting(1000.0, "LQR weight of the stroke parameters' changes",
-                                     "1/rad²")
+    input_weight: Positive = setting(_FLIGHT.INPUT_WEIGHT,
+                                     "LQR weight of the stroke parameters' changes", "1/rad²")
 
 
 @dataclass(config=STRICT)
@@ -415,9 +413,9 @@ class ExperimentConfig:
             if self.trajectory != ThesisFlapping():
                 raise ValueError("[flight] flies the trim's stroke law: remove [trajectory]")
             updates = self.flight.updates_per_stroke
-            if TRIM_STEPS_PER_STROKE % updates:
+            if _FLIGHT.STEPS_PER_PERIOD % updates:
                 raise ValueError(f"flight.updates_per_stroke = {updates} must divide "
-                                 f"{TRIM_STEPS_PER_STROKE} (the trim's steps per stroke)")
+                                 f"{_FLIGHT.STEPS_PER_PERIOD} (the trim's steps per stroke)")
             interval = 1.0 / (self.flight.frequency_hz * updates)
             if interval < 2 * self.simulation.dt:
                 raise ValueError(

@@ -28,14 +28,15 @@ def main() -> int:
 def _flight_step() -> None:
     from ...aero.coefficients import stall_coefficients
     from ...aero.quasi_steady import QuasiSteadyAero
+    from ...flight import defaults
     from ...flight.orbit import CompiledBodyDynamics, body_state
     from ...flight.stroke import StrokeParameters
     from ...model import load_prototype
 
     model = load_prototype("icarus", fixed_base=False)
-    dyn = CompiledBodyDynamics(model, QuasiSteadyAero(model, wind=(-11.0, 0.0, 0.0)),
+    dyn = CompiledBodyDynamics(model, QuasiSteadyAero(model, wind=(-defaults.AIRSPEED, 0.0, 0.0)),
                                stall_coefficients())
-    law = dyn.law(3.8, StrokeParameters())
+    law = dyn.law(defaults.FREQUENCY, StrokeParameters())
     dyn.rate(0.0, body_state(), law)
     dyn.flow(body_state(), 0.0, 1e-3, law, 1)
 

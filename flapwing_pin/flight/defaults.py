@@ -1,0 +1,20 @@
+"""The flight analysis's and controller's defaults, in one place.
+
+The ``[flight]`` table's schema (:mod:`flapwing_pin.sim.config`), ``flapwing trim`` and the
+flight modules all read them from here. This module imports nothing, so the schema loads it
+without the flight machinery.
+"""
+
+#: Level-flight airspeed [m/s]: a gull's cruising speed (docs/rulings.md R29).
+AIRSPEED = 11.0
+#: Stroke frequency [Hz].
+FREQUENCY = 3.8
+#: RK4 steps per stroke of the trim's integrations; the updates per stroke must divide it.
+STEPS_PER_PERIOD = 480
+#: The controller's updates of the stroke parameters per stroke (docs/rulings.md R32).
+UPDATES_PER_STROKE = 16
+#: LQR weights per chart coordinate (x, y, z, θx, θy, θz, u, v, w, p, q, r): position held
+#: loosely, attitude, altitude and forward speed firmly.
+STATE_WEIGHTS = (0.1, 0.1, 10.0, 10.0, 10.0, 10.0, 100.0, 1.0, 1.0, 0.1, 0.1, 0.1)
+#: LQR weight of the stroke parameters' changes (and of the previous interval's) [1/rad²].
+INPUT_WEIGHT = 1000.0
