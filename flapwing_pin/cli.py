@@ -321,7 +321,7 @@ def cmd_trim(args) -> int:
     from .flight.trim import analyse, write_trim
     from .model import load_prototype
 
-    if args.prototype != "icarus" and not args.prototype.endswith(".toml"):
+    if args.prototype not in ("icarus", "icarus_tail") and not args.prototype.endswith(".toml"):
         raise FlapwingValueError(f"trim needs Icarus (or an Icarus-like .toml prototype), got "
                                  f"{args.prototype!r}")
     model = load_prototype(args.prototype, fixed_base=False)
@@ -473,7 +473,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("trim", help="Icarus's level-flight trim orbit, Floquet multipliers and "
                                     "flight controller (trim.json)")
-    p.add_argument("prototype", help="icarus, or the path of an Icarus-like .toml prototype")
+    p.add_argument("prototype", help="icarus, icarus_tail, or the path of an Icarus-like .toml "
+                                       "prototype")
     p.add_argument("--airspeed", type=_positive_float, default=flight_defaults.AIRSPEED,
                    help="level-flight airspeed, into a head wind of that speed [m/s] "
                         "(default: %(default)s)")

@@ -22,7 +22,7 @@ from .errors import FlapwingValueError, ModelFileError
 from .schema import NAME_PATTERN, STRICT, Number, Positive, Text, Vector3, setting, validate
 
 PROTOTYPE_DIR = Path(__file__).parent / "prototypes"
-PROTOTYPE_NAMES = ("daedalus", "larus", "icarus")
+PROTOTYPE_NAMES = ("daedalus", "larus", "icarus", "icarus_tail")
 COM_REFERENCES = ("proximal_joint", "dh_frame")
 _AXES = {"x": 0, "y": 1, "z": 2}
 

@@ -25,7 +25,7 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
-from .spec import PrototypeSpec, load_spec
+from .spec import PROTOTYPE_NAMES, PrototypeSpec, load_spec
 
 URDF_DIR = Path(__file__).parent / "urdf"
 LINK_RADIUS = 0.004  # [m] visual cylinder radius
@@ -249,6 +249,6 @@ def write_urdf(spec: PrototypeSpec, path) -> Path:
     return path
 
 
-def build_all(out_dir=URDF_DIR, names=("daedalus", "larus", "icarus")) -> list:
+def build_all(out_dir=URDF_DIR, names=PROTOTYPE_NAMES) -> list:
     """Regenerate the packaged URDF of every prototype; return the written paths."""
     return [write_urdf(load_spec(name), Path(out_dir) / f"{name}.urdf") for name in names]

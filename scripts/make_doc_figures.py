@@ -204,11 +204,14 @@ def frames_figure(name: str, out: Path) -> Path:
 
     Larus gets a second panel zoomed on its shoulder, where frames 0–3 lie within 3 cm.
     """
-    model = fp.load_prototype(name, fixed_base=True if name == "icarus" else None)
-    title = f"{name.capitalize()} at q = 0, DH frames 0–{len(model.spec.links)}"
-    if name == "icarus":
-        poses = [(model.neutral(), "Icarus at q = 0 (hand wings folded back)", None),
-                 (model.home(), "Icarus at its home pose, θ3 = θ5 = 90° (wings spread)", None)]
+    floating = name in ("icarus", "icarus_tail")
+    model = fp.load_prototype(name, fixed_base=True if floating else None)
+    label = {"icarus_tail": "Icarus with a tail"}.get(name, name.capitalize())
+    title = f"{label} at q = 0, DH frames 0–{len(model.spec.links)}"
+    if floating:
+        poses = [(model.neutral(), f"{label} at q = 0 (hand wings folded back)", None),
+                 (model.home(), f"{label} at its home pose, θ3 = θ5 = 90° (wings spread)",
+                  None)]
         fig = Figure(figsize=(13.0, 6.0))
         view, panels = (26.0, -125.0), True
     elif name == "larus":

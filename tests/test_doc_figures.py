@@ -12,6 +12,7 @@ EXPECTED = (
     "frames_daedalus.png",
     "frames_larus.png",
     "frames_icarus.png",
+    "frames_icarus_tail.png",
     "coefficients_lift.png",
     "coefficients_lift_basis.png",
     "coefficients_drag.png",

@@ -115,8 +115,12 @@ def test_bad_stroke_input_is_refused(icarus):
 @pytest.mark.parametrize("updates", [1, 4])
 def test_compiled_body_dynamics_equal_the_numpy_reference(icarus, updates):
     model, reference, compiled = icarus
-    law = _scheduled(model, updates)
-    rng = np.random.default_rng(3)
+    assert_compiled_matches(reference, compiled, _scheduled(model, updates), seed=3)
+
+
+def assert_compiled_matches(reference, compiled, law, seed):
+    """The compiled rate and RK4 flow of (F2) equal the NumPy reference's along ``law``."""
+    rng = np.random.default_rng(seed)
     for t in rng.uniform(0.0, 3 / FREQ, 6):
         x = body_state(rng.uniform(-0.3, 0.3), rng.normal(0, 0.5, 3), rng.normal(0, 0.5, 3),
                        rng.normal(0, 1.0, 3))

@@ -20,6 +20,7 @@ from flapwing_pin.aero.quasi_steady import QuasiSteadyAero
 from flapwing_pin.cli import main
 from flapwing_pin.errors import FlapwingValueError
 from flapwing_pin.flight.control import (
+    DEFAULT_STATE_WEIGHTS,
     FREE_IN_AIR,
     StrokeController,
     closed_loop_multipliers,
@@ -29,6 +30,7 @@ from flapwing_pin.flight.control import (
     linearise,
     lqr_gain,
     phase_states,
+    reduced,
 )
 from flapwing_pin.flight.defaults import GUST_LENGTHS
 from flapwing_pin.flight.loads import FLIGHT_GOALS
@@ -49,6 +51,10 @@ from flapwing_pin.runner import run_experiment
 
 AIRSPEED = 11.0  # [m/s]
 STEADY = 'aero.wind={kind="steady", mean=[-11.0, 0.0, 0.0]}'
+#: e9 as it was before the tail (docs/icarus.md sections 9-11): the tailless Icarus holding
+#: its ground track with the default weights.
+TAILLESS = ['prototype="icarus"', 'flight.speed_reference="ground"',
+            "flight.state_weights=" + json.dumps(list(DEFAULT_STATE_WEIGHTS))]
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +62,8 @@ def trim():
     model = load_prototype("icarus", fixed_base=False)
     coefficients = stall_coefficients()
     aero = QuasiSteadyAero(model, wind=(-AIRSPEED, 0.0, 0.0))
-    # The same cached analysis the flight experiments use (e9's weights are the defaults).
+    # The tailless Icarus's analysis with the default weights, as the flight experiments that
+    # fly it (TAILLESS) cache it.
     from flapwing_pin.sim.config import FlightConfig
 
     flight = FlightConfig()
@@ -148,10 +155,13 @@ def test_updates_within_the_stroke_split_the_monodromy(trim):
     np.testing.assert_allclose(split.monodromy, whole, rtol=0,
                                atol=1e-6 * np.abs(whole).max())
     az, bz = split.augmented()
-    gains = lqr_gain(az, bz)
-    assert gains.shape == (4, 8, 22)
-    assert np.abs(closed_loop_multipliers(az, bz, gains)).max() < 0.99
-    assert controllability(az, bz)["stabilisable"]
+    # Icarus has no tail: the elevator (parameter 8) moves nothing, so it is left out.
+    unused = split.unused_coordinates
+    assert split.unused == (8,) and unused == (20,)
+    gains = lqr_gain(az, bz, free=unused)
+    assert gains.shape == (4, 9, 23) and not gains[:, 8].any() and not gains[:, :, 20].any()
+    assert np.abs(closed_loop_multipliers(az, bz, gains, unused)).max() < 0.99
+    assert controllability(*reduced(az, bz, unused))["stabilisable"]
 
 
 def test_trim_command_writes_trim_json(tmp_path, capsys):
@@ -174,7 +184,8 @@ def _fly(tmp_path, name, outer_loop, *settings, wind=STEADY, duration=6.0):
 
 
 def test_outer_loop_holds_level_flight_and_without_it_the_bird_departs(tmp_path):
-    """From 5° nose up and 0.5 m/s slow, steady head wind: the goals hold only with the LQR."""
+    """e9 (Icarus with a tail) from 5° nose up and 0.5 m/s slow, steady head wind: the goals
+    hold only with the LQR."""
     held = _fly(tmp_path, "on", "lqr")
     assert held["holds_goals"], held
     left = _fly(tmp_path, "off", "off")
@@ -184,7 +195,7 @@ def test_outer_loop_holds_level_flight_and_without_it_the_bird_departs(tmp_path)
 
 def test_outer_loop_holds_the_goals_in_turbulence(tmp_path):
     """e9 in Dryden turbulence of σ = 0.25 m/s for 10 s: held with the periodic LQR, lost
-    without the outer loop and lost with the once-per-stroke LQR (docs/icarus.md §9, §10)."""
+    without the outer loop and lost with the once-per-stroke LQR (docs/icarus.md §10, §12)."""
     wind = "aero.wind.sigma=[0.25, 0.25, 0.25]"
     held = _fly(tmp_path, "on", "lqr", wind=wind, duration=10.0)
     assert held["holds_goals"], held
@@ -194,6 +205,17 @@ def test_outer_loop_holds_the_goals_in_turbulence(tmp_path):
         left = _fly(tmp_path, name, "off" if setting is None else "lqr",
                     *([setting] if setting else []), wind=wind, duration=10.0)
         assert not left["holds_goals"], (name, left)
+
+
+def test_e9_holds_the_goals_and_without_the_outer_loop_departs(tmp_path):
+    """e9 as configured (Icarus with a tail, σ = 0.5 m/s at the standard's 10 m lengths, seed
+    9, 10 s): every goal held; the same run with the outer loop off leaves them."""
+    run = run_experiment("e9", [], out_dir=tmp_path / "e9", progress=False, figures=False)
+    held = run.metrics["flight"]
+    assert run.result.status == "ok" and held["holds_goals"], held
+    left = _fly(tmp_path, "off", "off", wind="aero.wind.seed=9", duration=10.0)
+    assert not left["holds_goals"]
+    assert left["altitude_error_max_m"] is None or left["altitude_error_max_m"] > 1.0
 
 
 def test_gust_input_matches_a_changed_wind(trim):
@@ -230,17 +252,17 @@ def test_airspeed_design_keeps_the_body_gain(trim):
     stroke_map = analysis.stroke_map
     decay = gust_decay(GUST_LENGTHS, AIRSPEED, analysis.orbit.period / stroke_map.updates)
     az_g, bz_g = stroke_map.augmented(decay)
-    assert az_g.shape[1:] == (25, 25) and np.all(decay < 1.0)
+    assert az_g.shape[1:] == (26, 26) and np.all(decay < 1.0)
     gains, lam = design(stroke_map, decay)
     az, bz = stroke_map.augmented()
-    body = lqr_gain(az, bz, free=FREE_IN_AIR)
-    np.testing.assert_allclose(gains[:, :, :22], body, rtol=0, atol=1e-8 * np.abs(body).max())
-    assert np.all(gains[:, :, list(FREE_IN_AIR)] == 0.0) and np.abs(gains[:, :, 22:]).max() > 0
+    body = lqr_gain(az, bz, free=FREE_IN_AIR + stroke_map.unused_coordinates)
+    np.testing.assert_allclose(gains[:, :, :23], body, rtol=0, atol=1e-8 * np.abs(body).max())
+    assert np.all(gains[:, :, list(FREE_IN_AIR)] == 0.0) and np.abs(gains[:, :, 23:]).max() > 0
     # A body carried by the gust (its velocity changed by R(x_i)ᵀ g) has no forward-speed
     # error through the air; over the ground (v, w) it has.
     g = np.array([0.4, -0.3, 0.2])
     for i, cost in enumerate(stroke_map.air_cost()):
-        z = np.concatenate([stroke_map.S[i] @ g, np.zeros(10), g])
+        z = np.concatenate([stroke_map.S[i] @ g, np.zeros(11), g])
         costed = cost @ z
         assert abs(costed[6]) < 1e-12 and np.abs(costed[7:9]).max() > 1e-3
     assert lam.size == 20 and np.abs(lam).max() < 0.99
@@ -285,24 +307,25 @@ def test_air_data_enters_the_decision_as_the_gust(trim):
                                                0.0, 0.0, 0.2, 0.0]))
     joints = np.zeros(dyn.model.nv - 6)
     loop(t, np.concatenate([x[:7], joints]), np.concatenate([x[7:13], joints]))
-    z = np.concatenate([local(loop.orbit_state(t), x), np.zeros(10), gust])
+    z = np.concatenate([local(loop.orbit_state(t), x), np.zeros(11), gust])
     expected = np.clip(-gains[1] @ z, -loop.limits, loop.limits)
     np.testing.assert_allclose(loop.history[-1][2], expected, rtol=0, atol=1e-12)
-    with pytest.raises(FlapwingValueError, match="25"):
-        StrokeController(orbit, gains[:, :, :22], law, 5e-4, orbit_states(dyn, orbit),
+    with pytest.raises(FlapwingValueError, match="26"):
+        StrokeController(orbit, gains[:, :, :23], law, 5e-4, orbit_states(dyn, orbit),
                          air_data=lambda t, p: gust)
 
 
 def test_holding_the_airspeed_follows_the_standards_gusts(tmp_path):
-    """e9's σ = 0.5 m/s with the standard's scale lengths at 10 m (L_u = L_v = 67 m, L_w = 10
-    m) for 10 s, seed 2 (its gusts' floor, 1.2 m/s, is well above the 0.5 m/s goal; at seed 9
-    it is 0.44): holding the ground track, the airspeed error is the gusts' own; holding the
+    """The tailless Icarus in e9's σ = 0.5 m/s with the standard's scale lengths at 10 m (L_u =
+    L_v = 67 m, L_w = 10 m) for 10 s, seed 2 (its gusts' floor, 1.2 m/s, is well above the
+    0.5 m/s goal): holding the ground track, the airspeed error is the gusts' own; holding the
     airspeed from the air data it is under the goal and under half of the gusts', with altitude
     and attitude kept. The reduced design's closed-loop multipliers lie inside the unit circle."""
     wind = "aero.wind.altitude=10.0"
-    ground = _fly(tmp_path, "ground", "lqr", "aero.wind.seed=2", wind=wind, duration=10.0)
-    air = _fly(tmp_path, "air", "lqr", "aero.wind.seed=2", 'flight.speed_reference="air"',
-               wind=wind, duration=10.0)
+    ground = _fly(tmp_path, "ground", "lqr", "aero.wind.seed=2", *TAILLESS, wind=wind,
+                  duration=10.0)
+    air = _fly(tmp_path, "air", "lqr", "aero.wind.seed=2", *TAILLESS,
+               'flight.speed_reference="air"', wind=wind, duration=10.0)
     goal = FLIGHT_GOALS["airspeed_error_max_mps"]
     floor = ground["airspeed_gust_max_mps"]
     assert floor == pytest.approx(air["airspeed_gust_max_mps"], abs=1e-12)

@@ -21,7 +21,7 @@ tracking error leaves no steady offset)::
 ``E`` picking ``(δz, δx)`` out of ``δx_j``: a linear system whose matrices repeat with period
 ``N``.
 
-What the loop holds (``speed_reference``): ``"ground"`` regulates all 22 coordinates, so the
+What the loop holds (``speed_reference``): ``"ground"`` regulates all 23 coordinates, so the
 bird keeps the orbit's ground track. ``"air"`` holds the airspeed. It measures the local
 wind's change from its mean, ``g`` (world axes; ideal air data), and the design knows how a
 gust moves the body: in the frame moving with a constant ``g`` the wind is the orbit's
@@ -57,7 +57,7 @@ from scipy.linalg import solve_discrete_are
 from ..errors import FlapwingValueError
 from . import defaults
 from .orbit import Orbit, local, retract, rotation
-from .stroke import PARAMETER_NAMES, StrokeParameters, StrokeTrajectory
+from .stroke import ELEVATOR_JOINT, PARAMETER_NAMES, StrokeParameters, StrokeTrajectory
 
 N_STATE, N_INPUT = 12, len(PARAMETER_NAMES)
 #: Chart coordinates whose errors are summed (altitude z, fore-aft x).
@@ -119,10 +119,62 @@ DEFAULT_STATE_WEIGHTS = defaults.STATE_WEIGHTS
 DEFAULT_INTEGRAL_WEIGHTS = (1.0, 0.01)
 DEFAULT_INPUT_WEIGHT = defaults.INPUT_WEIGHT
 #: Largest change of each stroke parameter from the trim [rad].
-#: Order: amplitude, bias, sweep, twist, sweep_diff, twist_diff, pronation, pronation_diff.
-#: With the trim's sweep (17°) and pronation (−12°) these keep θ3, θ5 below 120° and θ4, θ6
-#: within ±45° (8 + 8 + 12 + 8 + 6 = 42°) whatever the controller asks.
-DEFAULT_LIMITS = tuple(math.radians(d) for d in (15.0, 10.0, 5.0, 8.0, 5.0, 8.0, 8.0, 6.0))
+#: Order: amplitude, bias, sweep, twist, sweep_diff, twist_diff, pronation, pronation_diff,
+#: elevator. With the trim's sweep (17°) and pronation (−12°) these keep θ3, θ5 below 120° and
+#: θ4, θ6 within ±45° (8 + 8 + 12 + 8 + 6 = 42°) whatever the controller asks; the elevator's
+#: keeps the tail within ±30° of a trim below 20°.
+DEFAULT_LIMITS = tuple(math.radians(d) for d in (15.0, 10.0, 5.0, 8.0, 5.0, 8.0, 8.0, 6.0,
+                                                 10.0))
+
+
+#: Room kept between a joint's limit and the farthest the limited stroke can take it [rad]
+#: (the inner loop's tracking error).
+LIMIT_MARGIN = math.radians(2.0)
+
+#: The joints the stroke moves, each with the parameters that offset it (the second, if any,
+#: with the mirror joint's opposite sign) and those that swing it (cosine or sine amplitudes):
+#: flapping θ1, sweep θ3/θ5, twist θ4/θ6 (eq. F1), the tail's elevator.
+_JOINT_GROUPS = ((("theta1",), (1,), (0,)), (("theta3", "theta5"), (2, 4), ()),
+                 (("theta4", "theta6"), (3, 5), (6, 7)), (("elevator",), (8,), ()))
+
+
+def stroke_limits(model, trim: StrokeParameters, limits=DEFAULT_LIMITS,
+                  margin: float = LIMIT_MARGIN) -> np.ndarray:
+    """``limits``, shrunk where the trim leaves a joint less room than they would use.
+
+    For each joint the stroke moves, the farthest the limited parameters can take it is the
+    trim's offset and swing plus the sum of the limits of the parameters that move it (eq.
+    F1). Where that passes the joint's limit less ``margin`` (for either of a mirror pair),
+    those parameters' limits are scaled down together until it does not. With the packaged
+    Icarus the defaults fit (θ3 reaches 117.5°, θ4 42°, of 120° and 45°).
+    """
+    out = np.array(limits, dtype=float)
+    if out.shape != (N_INPUT,) or np.any(~np.isfinite(out)) or np.any(out < 0):
+        raise FlapwingValueError(f"stroke limits must be {N_INPUT} numbers >= 0 [rad], got "
+                                 f"{out}")
+    p = trim.vector()
+    home = model.home()[-model.n_joints:]
+    names = list(model.joint_names)
+    for joints, offsets, swings in _JOINT_GROUPS:
+        if joints[0] not in names:
+            continue
+        used = sum(out[i] for i in offsets + swings)
+        swing = sum(abs(p[i]) for i in swings)
+        for joint, sign in zip(joints, (1.0, -1.0)[: len(joints)], strict=True):
+            j = names.index(joint)
+            centre = home[j] + p[offsets[0]] + (sign * p[offsets[1]] if len(offsets) > 1 else 0)
+            room = min(model.upper_limits[j] - margin - centre - swing,
+                       centre - swing - (model.lower_limits[j] + margin))
+            if room <= 0:
+                raise FlapwingValueError(
+                    f"the trim puts joint {joint} within {math.degrees(margin):g} deg of its "
+                    f"limits [{math.degrees(model.lower_limits[j]):.4g}, "
+                    f"{math.degrees(model.upper_limits[j]):.4g}] deg: no room to control it")
+            if used > room:
+                for i in offsets + swings:
+                    out[i] *= room / used
+                used = room
+    return out
 
 
 @dataclass(frozen=True)
@@ -130,8 +182,8 @@ class StrokeMap:
     """The linearised map (F4) between update times: one ``A_i, B_old,i, B_new,i`` per phase."""
 
     A: np.ndarray  # (N, 12, 12) transition matrices from phase i to i + 1
-    B_old: np.ndarray  # (N, 12, 8)
-    B_new: np.ndarray  # (N, 12, 8)
+    B_old: np.ndarray  # (N, 12, 9)
+    B_new: np.ndarray  # (N, 12, 9)
     G: np.ndarray | None = None  # (N, 12, 3) gust inputs (F7)
     S: np.ndarray | None = None  # (N, 12, 3) S(x_i) at each phase's start (F7)
 
@@ -139,6 +191,17 @@ class StrokeMap:
     def updates(self) -> int:
         """``N``, the updates per stroke."""
         return self.A.shape[0]
+
+    @property
+    def unused(self) -> tuple[int, ...]:
+        """The stroke parameters that move nothing (the elevator of a model without a tail)."""
+        return tuple(j for j in range(N_INPUT)
+                     if not (np.any(self.B_old[..., j]) or np.any(self.B_new[..., j])))
+
+    @property
+    def unused_coordinates(self) -> tuple[int, ...]:
+        """Augmented coordinates of the unused parameters' previous values (left out)."""
+        return tuple(N_STATE + j for j in self.unused)
 
     @property
     def monodromy(self) -> np.ndarray:
@@ -149,10 +212,10 @@ class StrokeMap:
         return out
 
     def augmented(self, gust_decay=None) -> tuple[np.ndarray, np.ndarray]:
-        """``(A_z, B_z)`` of eq. F5, stacked over the phases: (N, 22, 22) and (N, 22, 8).
+        """``(A_z, B_z)`` of eq. F5, stacked over the phases: (N, 23, 23) and (N, 23, 9).
 
         With ``gust_decay`` (3,), the gust ``g`` follows as three more coordinates (F7):
-        (N, 25, 25) and (N, 25, 8).
+        (N, 26, 26) and (N, 26, 9).
         """
         n, m, r = N_STATE, N_INPUT, len(INTEGRATED)
         pick = np.zeros((r, n))
@@ -175,7 +238,7 @@ class StrokeMap:
         return az_g, bz_g
 
     def air_cost(self) -> np.ndarray:
-        """``C_i`` (N, 22, 25): the costed coordinates from ``z`` with the gust (F7).
+        """``C_i`` (N, 23, 26): the costed coordinates from ``z`` with the gust (F7).
 
         The identity, but for the forward speed, taken through the air: ``δu − (R(x_i)ᵀ g)_x``.
         """
@@ -217,8 +280,11 @@ def linearise(dyn, orbit: Orbit, updates: int = 1, eps: float = 1e-6) -> StrokeM
     trim = orbit.parameters.vector()
     xs = phase_states(dyn, orbit, updates)
     a = np.empty((updates, N_STATE, N_STATE))
-    b_old = np.empty((updates, N_STATE, N_INPUT))
-    b_new = np.empty((updates, N_STATE, N_INPUT))
+    b_old = np.zeros((updates, N_STATE, N_INPUT))
+    b_new = np.zeros((updates, N_STATE, N_INPUT))
+    # Without a tail the elevator moves nothing: its columns stay exactly zero.
+    inputs = [j for j in range(N_INPUT)
+              if PARAMETER_NAMES[j] != "elevator" or ELEVATOR_JOINT in dyn.model.joint_names]
     for i in range(updates):
         for j in range(N_STATE):
             d = np.zeros(N_STATE)
@@ -226,7 +292,7 @@ def linearise(dyn, orbit: Orbit, updates: int = 1, eps: float = 1e-6) -> StrokeM
             ends = [_interval_end(dyn, orbit, updates, i, retract(xs[i], sign * d), trim, trim)
                     for sign in (1.0, -1.0)]
             a[i, :, j] = (local(xs[i + 1], ends[0]) - local(xs[i + 1], ends[1])) / (2 * eps)
-        for j in range(N_INPUT):
+        for j in inputs:
             step = np.zeros(N_INPUT)
             step[j] = eps
             for out, which in ((b_old, "old"), (b_new, "new")):
@@ -310,7 +376,7 @@ def lqr_gain(az, bz, state_weights=DEFAULT_STATE_WEIGHTS,
              input_weight: float = DEFAULT_INPUT_WEIGHT,
              integral_weights=DEFAULT_INTEGRAL_WEIGHTS, tol: float = 1e-11,
              max_strokes: int = 20000, free=(), cost=None) -> np.ndarray:
-    """``K_i`` (N, 8, 22) of the periodic discrete LQR of (F5), stacked over the phases.
+    """``K_i`` (N, 9, 23) of the periodic discrete LQR of (F5), stacked over the phases.
 
     ``Q = diag(state_weights, input_weight · 1, integral_weights)``, ``R = input_weight · I``
     at every phase. One phase (``N = 1``): scipy's discrete Riccati solver. Several: the
@@ -322,7 +388,7 @@ def lqr_gain(az, bz, state_weights=DEFAULT_STATE_WEIGHTS,
     system without them is solved and their gain columns are zero. Only coordinates nothing
     else depends on (the position along the path) may be left out.
 
-    ``cost``: per-phase maps ``C_i`` (N, 22, n) from the state to the costed coordinates (with
+    ``cost``: per-phase maps ``C_i`` (N, 23, n) from the state to the costed coordinates (with
     the gust, :meth:`StrokeMap.air_cost`); the stage cost is then ``zᵀ C_iᵀ Q C_i z``.
     """
     q, r = _weights(state_weights, input_weight, integral_weights)
@@ -373,18 +439,27 @@ def design(stroke_map: StrokeMap, gust_decay=None, state_weights=DEFAULT_STATE_W
            input_weight: float = DEFAULT_INPUT_WEIGHT) -> tuple[np.ndarray, np.ndarray]:
     """The flight controller's gains and closed-loop multipliers.
 
-    Without ``gust_decay`` it holds the ground track: the LQR of (F5) and its 22 multipliers.
+    Without ``gust_decay`` it holds the ground track: the LQR of (F5) and its multipliers.
     With it (3,), it holds the airspeed: (F5) with the gust of (F7), the air cost, the position
-    along the path left out; gains (N, 8, 25) and the body's 20 multipliers.
+    along the path left out; gains (N, 9, 26) and the body's multipliers. Parameters that
+    move nothing (:attr:`StrokeMap.unused`: the elevator without a tail) get zero gain, and
+    their previous values are left out of the design and of the multipliers.
     """
+    unused = stroke_map.unused_coordinates
     if gust_decay is None:
         az, bz = stroke_map.augmented()
-        gains = lqr_gain(az, bz, state_weights, input_weight)
-        return gains, closed_loop_multipliers(az, bz, gains)
+        gains = lqr_gain(az, bz, state_weights, input_weight, free=unused)
+        return gains, closed_loop_multipliers(az, bz, gains, unused)
     az, bz = stroke_map.augmented(gust_decay)
-    gains = lqr_gain(az, bz, state_weights, input_weight, free=FREE_IN_AIR,
+    gains = lqr_gain(az, bz, state_weights, input_weight, free=FREE_IN_AIR + unused,
                      cost=stroke_map.air_cost())
-    return gains, closed_loop_multipliers(az, bz, gains, FREE_IN_AIR + GUST)
+    return gains, closed_loop_multipliers(az, bz, gains, FREE_IN_AIR + unused + GUST)
+
+
+def reduced(az: np.ndarray, bz: np.ndarray, free=()) -> tuple[np.ndarray, np.ndarray]:
+    """``(A_z, B_z)`` stacked over the phases without the ``free`` coordinates."""
+    keep = _kept(az.shape[1], free)
+    return az[:, keep][:, :, keep], bz[:, keep]
 
 
 def closed_loop_multipliers(az: np.ndarray, bz: np.ndarray, gains: np.ndarray,

@@ -9,10 +9,15 @@ One stroke of period ``T = 1/f`` moves Icarus's five joints as::
                                            (hand-wing twist: symmetric, differential, and the
                                             pronation W, ΔW in phase with the flapping velocity)
 
-The eight numbers ``p = (A, b, s, w, Δs, Δw, W, ΔW)`` are the stroke parameters. The
-differential ones act on the two wings oppositely: ``Δw`` changes their lift in opposite
-senses (mostly a rolling moment), ``ΔW`` their thrust (mostly a yawing moment; Icarus has one
-flapping actuator, so it has no differential amplitude). With ``Δs = Δw = ΔW = 0`` the two
+A tailed variant (``icarus_tail``) adds an all-moving tail on a pitch joint, ``elevator``::
+
+    θ_e = θ_e,home + e                      (elevator deflection e; trailing edge up > 0)
+
+The nine numbers ``p = (A, b, s, w, Δs, Δw, W, ΔW, e)`` are the stroke parameters; a model
+without the elevator joint flies ``e = 0``. The differential ones act on the two wings
+oppositely: ``Δw`` changes their lift in opposite senses (mostly a rolling moment), ``ΔW``
+their thrust (mostly a yawing moment; Icarus has one flapping actuator, so it has no
+differential amplitude). With ``Δs = Δw = ΔW = 0`` the two
 wings mirror each other (θ3 = θ5 and θ4 = θ6 is the mirror pose). A flight controller
 changes ``p`` ``N`` times per stroke (``N`` = ``updates``, 1 by default: once per stroke), at the
 update times ``t_j = j T / N``; to keep the joint motion smooth (positions, velocities and
@@ -37,9 +42,11 @@ from ..sim.trajectory import Trajectory
 
 #: The stroke parameters, in the order of :meth:`StrokeParameters.vector`.
 PARAMETER_NAMES = ("amplitude", "bias", "sweep", "twist", "sweep_diff", "twist_diff",
-                   "pronation", "pronation_diff")
+                   "pronation", "pronation_diff", "elevator")
 #: The joints a stroke moves, in Icarus's joint order.
 STROKE_JOINTS = ("theta1", "theta3", "theta4", "theta5", "theta6")
+#: The tail's joint of the tailed variant; the elevator parameter moves it when present.
+ELEVATOR_JOINT = "elevator"
 
 
 @dataclass(frozen=True)
@@ -54,6 +61,7 @@ class StrokeParameters:
     twist_diff: float = 0.0
     pronation: float = 0.0
     pronation_diff: float = 0.0
+    elevator: float = 0.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -122,6 +130,9 @@ class StrokeTrajectory(Trajectory):
         #: Update intervals per second, ``N f`` [Hz].
         self.update_frequency = self.frequency * self.updates
         self._idx = [names.index(j) for j in STROKE_JOINTS]
+        self._elevator = names.index(ELEVATOR_JOINT) if ELEVATOR_JOINT in names else -1
+        self._check_elevator(parameters.vector(), model.name)
+        self._model_name = model.name
         self._home = model.home()[-model.n_joints:].copy()
         self._schedule = {0: parameters.vector()}
         self._set = [0]  # the update intervals set, sorted
@@ -136,6 +147,16 @@ class StrokeTrajectory(Trajectory):
     def joint_indices(self) -> list:
         """Where θ1, θ3, θ4, θ5, θ6 (:data:`STROKE_JOINTS`) are among the joints."""
         return self._idx
+
+    @property
+    def elevator_index(self) -> int:
+        """Where the elevator joint is among the joints; −1 for a model without a tail."""
+        return self._elevator
+
+    def _check_elevator(self, p: np.ndarray, name: str) -> None:
+        if self._elevator < 0 and p[-1] != 0.0:
+            raise FlapwingValueError(f"{name} has no {ELEVATOR_JOINT!r} joint, so its elevator "
+                                     f"parameter must be 0, got {p[-1]}")
 
     @property
     def trim(self) -> StrokeParameters:
@@ -154,6 +175,7 @@ class StrokeTrajectory(Trajectory):
         """Parameters of update interval ``j`` (a :class:`StrokeParameters` or an array)."""
         p = (parameters.vector() if isinstance(parameters, StrokeParameters)
              else as_vector(parameters, len(PARAMETER_NAMES), "stroke parameters"))
+        self._check_elevator(p, self._model_name)
         j = int(j)
         if j not in self._schedule:
             bisect.insort(self._set, j)
@@ -178,7 +200,7 @@ class StrokeTrajectory(Trajectory):
 
     def __call__(self, t):
         """Joint positions, velocities and accelerations at ``t`` (eq. F1)."""
-        (amp, bias, sweep, twist, dsw, dtw, pron, dpron), dp, ddp = self.blended(t)
+        (amp, bias, sweep, twist, dsw, dtw, pron, dpron, elev), dp, ddp = self.blended(t)
         w = 2 * math.pi * self.frequency
         sn, cs = math.sin(w * t), math.cos(w * t)
         q, v, a = self._home.copy(), np.zeros(self.n), np.zeros(self.n)
@@ -195,6 +217,10 @@ class StrokeTrajectory(Trajectory):
             q[i] += wp * cs
             v[i] += dwp * cs - wp * w * sn
             a[i] += ddwp * cs - 2 * dwp * w * sn - wp * w * w * cs
+        if self._elevator >= 0:
+            q[self._elevator] += elev
+            v[self._elevator] = dp[8]
+            a[self._elevator] = ddp[8]
         return Reference(q, v, a)
 
     def settings(self):

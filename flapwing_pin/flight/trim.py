@@ -23,12 +23,15 @@ from . import defaults
 from .control import (
     DEFAULT_INPUT_WEIGHT,
     DEFAULT_STATE_WEIGHTS,
+    N_AUGMENTED,
+    N_INPUT,
     StrokeMap,
     controllability,
     design,
     free_coordinates,
     gust_decay,
     linearise,
+    reduced,
 )
 from .orbit import (
     LATERAL,
@@ -150,12 +153,14 @@ class TrimAnalysis:
     defects: dict = field(default_factory=dict)
     speed_reference: str = defaults.SPEED_REFERENCE
     gust_lengths: tuple | None = None  # [m] the air design's gust model; None holding ground
+    prototype: str = "icarus"  # the model's name
 
     def to_json(self) -> dict:
         """``trim.json``: the orbit, its multipliers and modes, the controller."""
         orbit = self.orbit
         return {
             "format": "flapwing-trim/1",
+            "prototype": self.prototype,
             "airspeed_mps": self.airspeed,
             "period_s": orbit.period,
             "frequency_hz": orbit.frequency,
@@ -181,13 +186,18 @@ class TrimAnalysis:
                            "speed_reference": self.speed_reference,
                            "gust_lengths_m": (None if self.gust_lengths is None
                                               else list(self.gust_lengths)),
-                           "free_coordinates": list(free_coordinates(self.speed_reference)),
-                           "inputs": list(PARAMETER_NAMES),
+                           "free_coordinates": sorted(
+                               free_coordinates(self.speed_reference)
+                               + self.stroke_map.unused_coordinates),
+                           "inputs": [name for j, name in enumerate(PARAMETER_NAMES)
+                                      if j not in self.stroke_map.unused],
                            "gain": self.gain.tolist(),
-                           "gain_layout": f"one 8 x {self.gain.shape[2]} matrix (inputs x "
-                                          "augmented state: chart deviation, previous "
-                                          "inputs, sums" + (", gust" if self.gain.shape[2] > 22
-                                                            else "") + ") per update phase"},
+                           "gain_layout": f"one {N_INPUT} x {self.gain.shape[2]} matrix (stroke "
+                                          "parameters x augmented state: chart deviation, "
+                                          "previous parameters, sums"
+                                          + (", gust" if self.gain.shape[2] > N_AUGMENTED
+                                             else "") + ") per update phase; unused "
+                                          "parameters get zero rows"},
             "timings_s": self.timings,
         }
 
@@ -278,8 +288,10 @@ def analyse(model: RobotModel | None = None, *, airspeed: float = DEFAULT_AIRSPE
     timings["total"] = time.perf_counter() - start
     return TrimAnalysis(airspeed, orbit, pitch, averaged, stroke_map, gain,
                         np.linalg.eigvals(stroke_map.monodromy),
-                        closed, controllability(az, bz), means, timings, defects,
-                        speed_reference, None if gust_lengths is None else tuple(gust_lengths))
+                        closed, controllability(*reduced(az, bz, stroke_map.unused_coordinates)),
+                        means, timings, defects,
+                        speed_reference, None if gust_lengths is None else tuple(gust_lengths),
+                        model.name)
 
 
 def multipliers_figure(analysis: TrimAnalysis, path) -> None:
@@ -305,8 +317,8 @@ def multipliers_figure(analysis: TrimAnalysis, path) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("Re λ [–]")
     ax.set_ylabel("Im λ [–]")
-    ax.set_title(f"Icarus trim at {analysis.airspeed:g} m/s, {analysis.orbit.frequency:g} Hz: "
-                 "Floquet multipliers", fontsize=10)
+    ax.set_title(f"{analysis.prototype} trim at {analysis.airspeed:g} m/s, "
+                 f"{analysis.orbit.frequency:g} Hz: Floquet multipliers", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
     fig.tight_layout()

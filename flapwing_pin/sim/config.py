@@ -393,8 +393,8 @@ class ExperimentConfig:
     name: Text = setting("experiment", "the run's name (its output folder)", pattern=NAME_PATTERN)
     title: Text = setting("", "a one-line title")
     thesis: Text = setting("", "where in the thesis")
-    prototype: Text = setting(doc="daedalus, larus, icarus, or a .toml path (relative to the "
-                                  "experiment file)")
+    prototype: Text = setting(doc="daedalus, larus, icarus, icarus_tail, or a .toml path "
+                                  "(relative to the experiment file)")
     mode: Literal["fixed", "mounted", "free_flight"] | None = setting(
         None, "fixed, mounted (a floating prototype in a wind tunnel) or free_flight; "
               "not set: fixed, or mounted for a floating prototype")

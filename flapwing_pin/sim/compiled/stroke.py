@@ -1,7 +1,7 @@
 """Icarus's stroke law (docs/icarus.md eq. F1), compiled: the reference of flight runs.
 
 The law of a window of update intervals is ``law = (f, N f, j, P0, P1, P2)`` (stroke frequency,
-update frequency, then 8 parameters each, in :data:`flapwing_pin.flight.stroke.PARAMETER_NAMES`
+update frequency, then 9 parameters each, in :data:`flapwing_pin.flight.stroke.PARAMETER_NAMES`
 order): interval ``j − 1`` blends P0 → P1, interval ``j`` blends P1 → P2, earlier intervals fly P0
 and later ones P2. A loop that updates the window before the step holding each interval's
 start evaluates every stage exactly as :class:`~flapwing_pin.flight.stroke.StrokeTrajectory`
@@ -14,9 +14,9 @@ import numpy as np
 
 from ._jit import kernel
 
-NP = 8  # stroke parameters
+NP = 9  # stroke parameters
 LAW_SIZE = 3 + 3 * NP
-N_STROKE_JOINTS = 5  # θ1, θ3, θ4, θ5, θ6
+N_STROKE_JOINTS = 6  # θ1, θ3, θ4, θ5, θ6 and the elevator (index −1 without a tail)
 
 
 def stroke_law(trajectory, j: int) -> np.ndarray:
@@ -29,14 +29,15 @@ def stroke_law(trajectory, j: int) -> np.ndarray:
 def stroke_tables(trajectory) -> tuple[np.ndarray, np.ndarray]:
     """``(home, idx)`` of a StrokeTrajectory as the kernel reads them (indices as floats)."""
     return (np.ascontiguousarray(trajectory.home, dtype=float),
-            np.array(trajectory.joint_indices, dtype=float))
+            np.array(list(trajectory.joint_indices) + [trajectory.elevator_index], dtype=float))
 
 
 @kernel
 def stroke_into(law, home, idx, t, ref):
     """Rows of ``ref``: joint positions, velocities, accelerations of eq. F1 at ``t``.
 
-    ``idx`` (floats) holds the indices of θ1, θ3, θ4, θ5, θ6 among the joints.
+    ``idx`` (floats) holds the indices of θ1, θ3, θ4, θ5, θ6 and the elevator among the joints
+    (the elevator's −1 for a model without a tail).
     """
     f = law[0]
     fb = law[1]
@@ -90,3 +91,9 @@ def stroke_into(law, home, idx, t, ref):
             ref[0, i] += pron * cs
             ref[1, i] += d_pron * ds * cs - pron * w * sn
             ref[2, i] += d_pron * dds * cs - 2.0 * d_pron * ds * w * sn - pron * w * w * cs
+    if idx[5] >= 0:  # the tail: θ_e = home + e
+        i = int(idx[5])
+        jump = law[b + 8] - law[a + 8]
+        ref[0, i] += law[a + 8] + jump * s
+        ref[1, i] = jump * ds
+        ref[2, i] = jump * dds
