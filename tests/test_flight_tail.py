@@ -146,6 +146,8 @@ def test_stroke_limits_keep_the_joints_in_range(tailed):
     i3, i4 = names.index("theta3"), names.index("theta4")
     reach3 = home[i3] + trim.sweep + limits[2] + limits[4]
     assert reach3 == pytest.approx(model.upper_limits[i3] - LIMIT_MARGIN, abs=1e-12)
+    # By hand: 120 − 2 − (90 + 25.4) = 2.6° for the two sweep limits, 1.3° each.
+    np.testing.assert_allclose(np.degrees(limits[[2, 4]]), [1.3, 1.3], atol=1e-12)
     reach4 = home[i4] + abs(trim.pronation) + limits[3] + limits[5] + limits[6] + limits[7]
     assert reach4 == pytest.approx(model.upper_limits[i4] - LIMIT_MARGIN, abs=1e-12)
     # The two sweep limits shrink together; the flapping and elevator limits have room.
@@ -158,8 +160,23 @@ def test_stroke_limits_keep_the_joints_in_range(tailed):
     reach5 = plain.home()[-plain.n_joints:][i5] + skewed.sweep - skewed.sweep_diff + limits[2] \
         + limits[4]
     assert reach5 == pytest.approx(plain.upper_limits[i5] - LIMIT_MARGIN, abs=1e-12)
+    # Worked by hand (degrees): the flapping θ1 = b + A sin reaches 50 + 15 + 10 = 75 > 60 − 2,
+    # so amplitude and bias share the 8° of room left: 15 · 8/25 = 4.8, 10 · 8/25 = 3.2.
+    limits = np.degrees(stroke_limits(plain, StrokeParameters(amplitude=math.radians(50.0))))
+    np.testing.assert_allclose(limits[:2], [4.8, 3.2], atol=1e-12)
+    # The lower side: a sweep of −95° puts θ3 at −5°, 3° above −10 + 2: 1.5° each.
+    limits = np.degrees(stroke_limits(plain, StrokeParameters(sweep=math.radians(-95.0))))
+    np.testing.assert_allclose(limits[[2, 4]], [1.5, 1.5], atol=1e-12)
+    # The tail: home 2.5° + trim 20° leaves 30 − 2 − 22.5 = 5.5° for the elevator's 10°.
+    limits = np.degrees(stroke_limits(model, StrokeParameters(elevator=math.radians(20.0))))
+    assert limits[8] == pytest.approx(5.5, abs=1e-12)
+    # A joint with no room is refused, unless its parameters' limits are zero anyway.
     with pytest.raises(FlapwingValueError, match="theta3"):
         stroke_limits(model, StrokeParameters(sweep=math.radians(29.0)))
+    closed = np.array(DEFAULT_LIMITS)
+    closed[[2, 4]] = 0.0
+    swept = StrokeParameters(sweep=math.radians(29.0))
+    assert not stroke_limits(model, swept, closed)[[2, 4]].any()
     with pytest.raises(FlapwingValueError, match="9 numbers"):
         stroke_limits(model, trim, limits=DEFAULT_LIMITS[:8])
 

@@ -346,14 +346,16 @@ def test_holding_the_airspeed_follows_the_standards_gusts(tmp_path):
     assert np.all(analysis.gain[:, :, list(FREE_IN_AIR)] == 0.0)
 
 
-@pytest.mark.parametrize("updates", [1, 4])
-def test_flight_runs_agree_on_both_backends(tmp_path, updates):
-    """The stroke law and the outer loop in the compiled kernel: the NumPy path's run."""
+@pytest.mark.parametrize("updates,bird", [(1, "tail"), (4, "tail"), (4, "tailless")])
+def test_flight_runs_agree_on_both_backends(tmp_path, updates, bird):
+    """The stroke law and the outer loop in the compiled kernel: the NumPy path's run, with
+    the tail (e9) and without it (the kernel's elevator index −1)."""
     runs = {}
     for backend in ("compiled", "numpy"):
         runs[backend] = run_experiment(
             "e9", [STEADY, "simulation.duration=0.6", f'simulation.backend="{backend}"',
-                   f"flight.updates_per_stroke={updates}"],
+                   f"flight.updates_per_stroke={updates}",
+                   *(TAILLESS if bird == "tailless" else [])],
             out_dir=tmp_path / backend, progress=False, figures=False).result
     a, b = runs["compiled"], runs["numpy"]
     assert a.info["backend"]["name"] == "compiled"

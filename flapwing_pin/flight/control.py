@@ -21,7 +21,8 @@ tracking error leaves no steady offset)::
 ``E`` picking ``(δz, δx)`` out of ``δx_j``: a linear system whose matrices repeat with period
 ``N``.
 
-What the loop holds (``speed_reference``): ``"ground"`` regulates all 23 coordinates, so the
+What the loop holds (``speed_reference``): ``"ground"`` regulates all 23 coordinates (22
+without a tail: an unused elevator's previous value is left out), so the
 bird keeps the orbit's ground track. ``"air"`` holds the airspeed. It measures the local
 wind's change from its mean, ``g`` (world axes; ideal air data), and the design knows how a
 gust moves the body: in the frame moving with a constant ``g`` the wind is the orbit's
@@ -122,7 +123,8 @@ DEFAULT_INPUT_WEIGHT = defaults.INPUT_WEIGHT
 #: Order: amplitude, bias, sweep, twist, sweep_diff, twist_diff, pronation, pronation_diff,
 #: elevator. With the trim's sweep (17°) and pronation (−12°) these keep θ3, θ5 below 120° and
 #: θ4, θ6 within ±45° (8 + 8 + 12 + 8 + 6 = 42°) whatever the controller asks; the elevator's
-#: keeps the tail within ±30° of a trim below 20°.
+#: keeps the tail within its ±30° (less :data:`LIMIT_MARGIN`) while the trimmed elevator angle
+#: (home + e*) is within ±18°. :func:`stroke_limits` shrinks them where a trim needs it.
 DEFAULT_LIMITS = tuple(math.radians(d) for d in (15.0, 10.0, 5.0, 8.0, 5.0, 8.0, 8.0, 6.0,
                                                  10.0))
 
@@ -165,12 +167,12 @@ def stroke_limits(model, trim: StrokeParameters, limits=DEFAULT_LIMITS,
             centre = home[j] + p[offsets[0]] + (sign * p[offsets[1]] if len(offsets) > 1 else 0)
             room = min(model.upper_limits[j] - margin - centre - swing,
                        centre - swing - (model.lower_limits[j] + margin))
-            if room <= 0:
+            if room <= 0 and used > 0:
                 raise FlapwingValueError(
                     f"the trim puts joint {joint} within {math.degrees(margin):g} deg of its "
                     f"limits [{math.degrees(model.lower_limits[j]):.4g}, "
                     f"{math.degrees(model.upper_limits[j]):.4g}] deg: no room to control it")
-            if used > room:
+            if used > max(room, 0.0):
                 for i in offsets + swings:
                     out[i] *= room / used
                 used = room
@@ -466,8 +468,9 @@ def closed_loop_multipliers(az: np.ndarray, bz: np.ndarray, gains: np.ndarray,
                             free=()) -> np.ndarray:
     """Eigenvalues of ``Π_i (A_z,i − B_z,i K_i)`` over one stroke (F6), largest first.
 
-    ``free``: coordinates left out here: those left out of the design (:func:`lqr_gain`; their
-    multipliers are 1 by construction) and the gust's (uncontrolled; theirs are its decays).
+    ``free``: coordinates left out here: those left out of the design (:func:`lqr_gain`; the
+    position's and its sum's multipliers are 1 by construction, an unused parameter's previous
+    value's 0) and the gust's (uncontrolled; theirs are its decays).
     """
     keep = _kept(az.shape[1], free)
     phi = np.eye(keep.size)
@@ -488,7 +491,7 @@ class StrokeController:
     """
 
     def __init__(self, orbit: Orbit, gain: np.ndarray, trajectory: StrokeTrajectory, dt: float,
-                 reference, limits=DEFAULT_LIMITS, air_data=None):
+                 reference, limits=None, air_data=None):
         self.orbit, self.trajectory = orbit, trajectory
         # air_data(t, position) -> the local wind's change from its mean (world, (3,) m/s):
         # set, the gain holds the airspeed and takes the gust as three more coordinates (F7).
@@ -505,7 +508,9 @@ class StrokeController:
                 f"{N_INPUT} x {width} matrix per update of the stroke law"
                 f"{'' if air_data is None else ', the gust last'}), got {self.gain.shape}")
         self.dt = float(dt)
-        self.limits = np.asarray(limits, dtype=float)
+        # Default: the default limits, shrunk where the trim leaves a joint less room.
+        self.limits = (stroke_limits(trajectory.model, orbit.parameters) if limits is None
+                       else np.asarray(limits, dtype=float))
         self.trim = orbit.parameters.vector()
         self.u_prev = np.zeros(N_INPUT)
         self.sums = np.zeros(len(INTEGRATED))

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import FlapwingValueError
 from . import defaults
-from .control import StrokeController, stroke_limits
+from .control import StrokeController
 from .orbit import CompiledBodyDynamics, orbit_states, retract, rotation
 from .stroke import StrokeTrajectory
 from .trim import TrimAnalysis, analyse
@@ -99,9 +99,7 @@ def prepare_flight(flight, model, aero, coefficients, dt: float) -> FlightSetup:
         dyn = CompiledBodyDynamics(model, analysis_aero(model, aero, airspeed), coefficients)
         air_data = _pitot(aero.wind) if holds_air else None
         supervisor = StrokeController(orbit, analysis.gain, trajectory, dt,
-                                      orbit_states(dyn, orbit),
-                                      limits=stroke_limits(model, orbit.parameters),
-                                      air_data=air_data)
+                                      orbit_states(dyn, orbit), air_data=air_data)
     return FlightSetup(analysis, trajectory, q0, v0, supervisor, flight.evaluated_after_s)
 
 

@@ -133,6 +133,8 @@ class StrokeTrajectory(Trajectory):
         self._elevator = names.index(ELEVATOR_JOINT) if ELEVATOR_JOINT in names else -1
         self._check_elevator(parameters.vector(), model.name)
         self._model_name = model.name
+        #: The model the law moves.
+        self.model = model
         self._home = model.home()[-model.n_joints:].copy()
         self._schedule = {0: parameters.vector()}
         self._set = [0]  # the update intervals set, sorted

@@ -189,12 +189,13 @@ class TrimAnalysis:
                            "free_coordinates": sorted(
                                free_coordinates(self.speed_reference)
                                + self.stroke_map.unused_coordinates),
-                           "inputs": [name for j, name in enumerate(PARAMETER_NAMES)
-                                      if j not in self.stroke_map.unused],
+                           "inputs": list(PARAMETER_NAMES),
+                           "unused_inputs": [PARAMETER_NAMES[j]
+                                             for j in self.stroke_map.unused],
                            "gain": self.gain.tolist(),
                            "gain_layout": f"one {N_INPUT} x {self.gain.shape[2]} matrix (stroke "
-                                          "parameters x augmented state: chart deviation, "
-                                          "previous parameters, sums"
+                                          "parameters (inputs) x augmented state: chart "
+                                          "deviation, previous parameters, sums"
                                           + (", gust" if self.gain.shape[2] > N_AUGMENTED
                                              else "") + ") per update phase; unused "
                                           "parameters get zero rows"},
@@ -317,13 +318,15 @@ def multipliers_figure(analysis: TrimAnalysis, path) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("Re λ [–]")
     ax.set_ylabel("Im λ [–]")
-    ax.set_title(f"{analysis.prototype} trim at {analysis.airspeed:g} m/s, "
+    name = {"icarus": "Icarus", "icarus_tail": "Icarus with a tail"}.get(analysis.prototype,
+                                                                      analysis.prototype)
+    ax.set_title(f"{name}: trim at {analysis.airspeed:g} m/s, "
                  f"{analysis.orbit.frequency:g} Hz: Floquet multipliers", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=130)
+    fig.savefig(buf, format="png", dpi=130, bbox_inches="tight")
     plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
 
