@@ -318,13 +318,21 @@ def cmd_export_html(args) -> int:
 
 def cmd_trim(args) -> int:
     """Icarus's level-flight trim orbit, its Floquet multipliers and the flight controller."""
+    from .flight.stroke import STROKE_JOINTS
     from .flight.trim import analyse, write_trim
     from .model import load_prototype
 
-    if args.prototype not in ("icarus", "icarus_tail") and not args.prototype.endswith(".toml"):
-        raise FlapwingValueError(f"trim needs Icarus (or an Icarus-like .toml prototype), got "
-                                 f"{args.prototype!r}")
-    model = load_prototype(args.prototype, fixed_base=False)
+    need = (f"trim needs a floating prototype with Icarus's stroke joints "
+            f"{list(STROKE_JOINTS)} (icarus, icarus_tail or a .toml data file)")
+    if args.prototype not in PROTOTYPE_NAMES and not args.prototype.endswith(".toml"):
+        raise FlapwingValueError(f"{need}, got {args.prototype!r}")
+    try:
+        model = load_prototype(args.prototype, fixed_base=False)
+    except FlapwingValueError as err:
+        raise FlapwingValueError(f"{need}: {err}") from err
+    missing = [j for j in STROKE_JOINTS if j not in model.joint_names]
+    if missing:
+        raise FlapwingValueError(f"{need}; {model.name} lacks {missing}")
     say = None if args.quiet else (lambda message: print(f"trim: {message} ...",
                                                           file=sys.stderr))
     analysis = analyse(model, airspeed=args.airspeed, frequency=args.frequency,
@@ -474,7 +482,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("trim", help="Icarus's level-flight trim orbit, Floquet multipliers and "
                                     "flight controller (trim.json)")
     p.add_argument("prototype", help="icarus, icarus_tail, or the path of an Icarus-like .toml "
-                                       "prototype")
+                                     "prototype")
     p.add_argument("--airspeed", type=_positive_float, default=flight_defaults.AIRSPEED,
                    help="level-flight airspeed, into a head wind of that speed [m/s] "
                         "(default: %(default)s)")

@@ -23,8 +23,16 @@ from .schema import NAME_PATTERN, STRICT, Number, Positive, Text, Vector3, setti
 
 PROTOTYPE_DIR = Path(__file__).parent / "prototypes"
 PROTOTYPE_NAMES = ("daedalus", "larus", "icarus", "icarus_tail")
+#: How figures name the prototypes (else the name, capitalised).
+PROTOTYPE_LABELS = {"icarus_tail": "Icarus with a tail"}
+
 COM_REFERENCES = ("proximal_joint", "dh_frame")
 _AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def prototype_label(name: str) -> str:
+    """The name figures give a prototype (``"Icarus with a tail"``; else capitalised)."""
+    return PROTOTYPE_LABELS.get(name, name.capitalize())
 
 
 def axes_to_rotation(axes) -> np.ndarray:

@@ -30,6 +30,7 @@ from flapwing_pin.aero import (
     stall_coefficients,
 )
 from flapwing_pin.plots import style_context
+from flapwing_pin.spec import prototype_label
 from flapwing_pin.urdfgen import ac_frame_name, chain_base_name, dh_frame_name
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
@@ -206,7 +207,7 @@ def frames_figure(name: str, out: Path) -> Path:
     """
     floating = name in ("icarus", "icarus_tail")
     model = fp.load_prototype(name, fixed_base=True if floating else None)
-    label = {"icarus_tail": "Icarus with a tail"}.get(name, name.capitalize())
+    label = prototype_label(name)
     title = f"{label} at q = 0, DH frames 0–{len(model.spec.links)}"
     if floating:
         poses = [(model.neutral(), f"{label} at q = 0 (hand wings folded back)", None),

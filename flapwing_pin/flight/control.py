@@ -58,7 +58,7 @@ from scipy.linalg import solve_discrete_are
 from ..errors import FlapwingValueError
 from . import defaults
 from .orbit import Orbit, local, retract, rotation
-from .stroke import ELEVATOR_JOINT, PARAMETER_NAMES, StrokeParameters, StrokeTrajectory
+from .stroke import ELEVATOR, PARAMETER_NAMES, StrokeParameters, StrokeTrajectory
 
 N_STATE, N_INPUT = 12, len(PARAMETER_NAMES)
 #: Chart coordinates whose errors are summed (altitude z, fore-aft x).
@@ -137,7 +137,7 @@ LIMIT_MARGIN = math.radians(2.0)
 #: with the mirror joint's opposite sign) and those that swing it (cosine or sine amplitudes):
 #: flapping θ1, sweep θ3/θ5, twist θ4/θ6 (eq. F1), the tail's elevator.
 _JOINT_GROUPS = ((("theta1",), (1,), (0,)), (("theta3", "theta5"), (2, 4), ()),
-                 (("theta4", "theta6"), (3, 5), (6, 7)), (("elevator",), (8,), ()))
+                 (("theta4", "theta6"), (3, 5), (6, 7)), (("elevator",), (ELEVATOR,), ()))
 
 
 def stroke_limits(model, trim: StrokeParameters, limits=DEFAULT_LIMITS,
@@ -285,8 +285,8 @@ def linearise(dyn, orbit: Orbit, updates: int = 1, eps: float = 1e-6) -> StrokeM
     b_old = np.zeros((updates, N_STATE, N_INPUT))
     b_new = np.zeros((updates, N_STATE, N_INPUT))
     # Without a tail the elevator moves nothing: its columns stay exactly zero.
-    inputs = [j for j in range(N_INPUT)
-              if PARAMETER_NAMES[j] != "elevator" or ELEVATOR_JOINT in dyn.model.joint_names]
+    tailless = dyn.law(orbit.frequency, orbit.parameters).elevator_index < 0
+    inputs = [j for j in range(N_INPUT) if not (tailless and j == ELEVATOR)]
     for i in range(updates):
         for j in range(N_STATE):
             d = np.zeros(N_STATE)
@@ -406,12 +406,10 @@ def lqr_gain(az, bz, state_weights=DEFAULT_STATE_WEIGHTS,
                                      f", got {cost.shape}")
         qs = np.einsum("kai,ab,kbj->kij", cost, q, cost)
     keep = _kept(az.shape[1], free)
-    if keep.size < az.shape[1]:
-        gains = np.zeros((az.shape[0], N_INPUT, az.shape[1]))
-        gains[:, :, keep] = _riccati(az[:, keep][:, :, keep], bz[:, keep],
-                                     qs[:, keep][:, :, keep], r, tol, max_strokes)
-        return gains
-    return _riccati(az, bz, qs, r, tol, max_strokes)
+    gains = np.zeros((az.shape[0], N_INPUT, az.shape[1]))
+    gains[:, :, keep] = _riccati(*reduced(az, bz, free), qs[:, keep][:, :, keep], r, tol,
+                                 max_strokes)
+    return gains
 
 
 def _riccati(az, bz, qs, r, tol, max_strokes) -> np.ndarray:
@@ -447,15 +445,25 @@ def design(stroke_map: StrokeMap, gust_decay=None, state_weights=DEFAULT_STATE_W
     move nothing (:attr:`StrokeMap.unused`: the elevator without a tail) get zero gain, and
     their previous values are left out of the design and of the multipliers.
     """
-    unused = stroke_map.unused_coordinates
     if gust_decay is None:
         az, bz = stroke_map.augmented()
-        gains = lqr_gain(az, bz, state_weights, input_weight, free=unused)
-        return gains, closed_loop_multipliers(az, bz, gains, unused)
+        free = left_out(stroke_map, "ground")
+        gains = lqr_gain(az, bz, state_weights, input_weight, free=free)
+        return gains, closed_loop_multipliers(az, bz, gains, free)
     az, bz = stroke_map.augmented(gust_decay)
-    gains = lqr_gain(az, bz, state_weights, input_weight, free=FREE_IN_AIR + unused,
+    free = left_out(stroke_map, "air")
+    gains = lqr_gain(az, bz, state_weights, input_weight, free=free,
                      cost=stroke_map.air_cost())
-    return gains, closed_loop_multipliers(az, bz, gains, FREE_IN_AIR + unused + GUST)
+    return gains, closed_loop_multipliers(az, bz, gains, free + GUST)
+
+
+def left_out(stroke_map: StrokeMap, speed_reference: str) -> tuple[int, ...]:
+    """The augmented coordinates the design leaves out.
+
+    The speed reference's free ones (:func:`free_coordinates`) and the unused parameters'
+    previous values (:attr:`StrokeMap.unused_coordinates`).
+    """
+    return free_coordinates(speed_reference) + stroke_map.unused_coordinates
 
 
 def reduced(az: np.ndarray, bz: np.ndarray, free=()) -> tuple[np.ndarray, np.ndarray]:

@@ -47,6 +47,8 @@ PARAMETER_NAMES = ("amplitude", "bias", "sweep", "twist", "sweep_diff", "twist_d
 STROKE_JOINTS = ("theta1", "theta3", "theta4", "theta5", "theta6")
 #: The tail's joint of the tailed variant; the elevator parameter moves it when present.
 ELEVATOR_JOINT = "elevator"
+#: Where the elevator is among the stroke parameters.
+ELEVATOR = PARAMETER_NAMES.index("elevator")
 
 
 @dataclass(frozen=True)
@@ -131,10 +133,9 @@ class StrokeTrajectory(Trajectory):
         self.update_frequency = self.frequency * self.updates
         self._idx = [names.index(j) for j in STROKE_JOINTS]
         self._elevator = names.index(ELEVATOR_JOINT) if ELEVATOR_JOINT in names else -1
-        self._check_elevator(parameters.vector(), model.name)
-        self._model_name = model.name
         #: The model the law moves.
         self.model = model
+        self._check_elevator(parameters.vector())
         self._home = model.home()[-model.n_joints:].copy()
         self._schedule = {0: parameters.vector()}
         self._set = [0]  # the update intervals set, sorted
@@ -155,10 +156,10 @@ class StrokeTrajectory(Trajectory):
         """Where the elevator joint is among the joints; −1 for a model without a tail."""
         return self._elevator
 
-    def _check_elevator(self, p: np.ndarray, name: str) -> None:
-        if self._elevator < 0 and p[-1] != 0.0:
-            raise FlapwingValueError(f"{name} has no {ELEVATOR_JOINT!r} joint, so its elevator "
-                                     f"parameter must be 0, got {p[-1]}")
+    def _check_elevator(self, p: np.ndarray) -> None:
+        if self._elevator < 0 and p[ELEVATOR] != 0.0:
+            raise FlapwingValueError(f"{self.model.name} has no {ELEVATOR_JOINT!r} joint, so its "
+                                     f"elevator parameter must be 0, got {p[ELEVATOR]}")
 
     @property
     def trim(self) -> StrokeParameters:
@@ -177,7 +178,7 @@ class StrokeTrajectory(Trajectory):
         """Parameters of update interval ``j`` (a :class:`StrokeParameters` or an array)."""
         p = (parameters.vector() if isinstance(parameters, StrokeParameters)
              else as_vector(parameters, len(PARAMETER_NAMES), "stroke parameters"))
-        self._check_elevator(p, self._model_name)
+        self._check_elevator(p)
         j = int(j)
         if j not in self._schedule:
             bisect.insort(self._set, j)
@@ -221,8 +222,8 @@ class StrokeTrajectory(Trajectory):
             a[i] += ddwp * cs - 2 * dwp * w * sn - wp * w * w * cs
         if self._elevator >= 0:
             q[self._elevator] += elev
-            v[self._elevator] = dp[8]
-            a[self._elevator] = ddp[8]
+            v[self._elevator] = dp[ELEVATOR]
+            a[self._elevator] = ddp[ELEVATOR]
         return Reference(q, v, a)
 
     def settings(self):

@@ -19,6 +19,7 @@ from ..aero.coefficients import CoefficientModel, stall_coefficients
 from ..aero.quasi_steady import QuasiSteadyAero
 from ..errors import FlapwingValueError
 from ..model import RobotModel, load_prototype
+from ..spec import prototype_label
 from . import defaults
 from .control import (
     DEFAULT_INPUT_WEIGHT,
@@ -30,6 +31,7 @@ from .control import (
     design,
     free_coordinates,
     gust_decay,
+    left_out,
     linearise,
     reduced,
 )
@@ -186,9 +188,8 @@ class TrimAnalysis:
                            "speed_reference": self.speed_reference,
                            "gust_lengths_m": (None if self.gust_lengths is None
                                               else list(self.gust_lengths)),
-                           "free_coordinates": sorted(
-                               free_coordinates(self.speed_reference)
-                               + self.stroke_map.unused_coordinates),
+                           "free_coordinates": sorted(left_out(self.stroke_map,
+                                                                self.speed_reference)),
                            "inputs": list(PARAMETER_NAMES),
                            "unused_inputs": [PARAMETER_NAMES[j]
                                              for j in self.stroke_map.unused],
@@ -318,9 +319,7 @@ def multipliers_figure(analysis: TrimAnalysis, path) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("Re λ [–]")
     ax.set_ylabel("Im λ [–]")
-    name = {"icarus": "Icarus", "icarus_tail": "Icarus with a tail"}.get(analysis.prototype,
-                                                                      analysis.prototype)
-    ax.set_title(f"{name}: trim at {analysis.airspeed:g} m/s, "
+    ax.set_title(f"{prototype_label(analysis.prototype)}: trim at {analysis.airspeed:g} m/s, "
                  f"{analysis.orbit.frequency:g} Hz: Floquet multipliers", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
