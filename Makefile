@@ -5,20 +5,28 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo test lint urdf docs-figures schema-doc bench clean
+# The fast tier: every test without a slow, subprocess or browser mark (minutes); test-all: every
+# tier, on all cores (pytest-xdist).
+FAST   := not slow and not subprocess and not browser
+JOBS   ?= auto
+
+.PHONY: demo test test-all lint urdf docs-figures schema-doc bench compare-metrics clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
-	$(BIN)/python -m flapwing_pin.sim.compiled
+	$(BIN)/python -m flapwing_pin.experiment.warmup
 	touch $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/flapwing demo --out $(OUT)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(JOBS) -m "$(FAST)"
+
+test-all: $(STAMP)
+	$(BIN)/python -m pytest -n $(JOBS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check flapwing_pin scripts tests benchmarks
@@ -31,6 +39,9 @@ docs-figures: $(STAMP)
 
 schema-doc: $(STAMP)
 	$(BIN)/python scripts/make_schema_doc.py
+
+compare-metrics: $(STAMP)
+	$(BIN)/python scripts/compare_metrics.py --out $(OUT)/metrics $(if $(AGAINST),--against $(AGAINST))
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sim.py

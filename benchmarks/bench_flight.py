@@ -11,8 +11,8 @@ import sys
 import tempfile
 import time
 
+from flapwing_pin.experiment.run import run_experiment
 from flapwing_pin.flight.trim import analyse
-from flapwing_pin.runner import run_experiment
 
 
 def main(argv=None) -> int:

@@ -22,7 +22,7 @@ import sys
 import threading
 import time
 
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.experiment.build import build_simulation, load_experiment
 from flapwing_pin.viewer import Viewer
 
 

@@ -27,7 +27,7 @@ import tempfile
 
 import numpy as np
 
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.experiment.build import build_simulation, load_experiment
 from flapwing_pin.sim.integrators import get_integrator
 
 EXPERIMENTS = [f"e{k}" for k in range(1, 9)]
@@ -85,7 +85,7 @@ def bench_accuracy(names):
 
 
 _STARTUP = ("import time; t0 = time.perf_counter(); "
-            "from flapwing_pin.sim.experiment import build_simulation, load_experiment; "
+            "from flapwing_pin.experiment.build import build_simulation, load_experiment; "
             "sim = build_simulation(load_experiment('e3', ['simulation.duration=0.01'])); "
             "t1 = time.perf_counter(); sim.run(); print(t1 - t0, time.perf_counter() - t1)")
 

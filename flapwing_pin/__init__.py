@@ -6,7 +6,8 @@ fixed-step loop and shown in meshcat.
 
 The subpackages ``fp.aero``, ``fp.controllers`` and ``fp.sim`` are imported with the package;
 the most used entry points are here: :func:`load_prototype`, :func:`load_experiment`,
-:func:`run_experiment`, :class:`SimulationResult`.
+:func:`run_experiment`, :class:`SimulationResult` (the composition root, ``fp.experiment``,
+holds the experiment-level ones; docs/architecture.md draws the layers).
 """
 
 from . import aero, controllers, sim
@@ -16,10 +17,15 @@ from .errors import (
     FlapwingValueError,
     ModelFileError,
 )
+from .experiment import (
+    ExperimentConfig,
+    ExperimentRun,
+    build_simulation,
+    experiment_names,
+    load_experiment,
+    run_experiment,
+)
 from .model import RobotModel, load_prototype
-from .runner import ExperimentRun, run_experiment
-from .sim.config import ExperimentConfig
-from .sim.experiment import build_simulation, load_experiment
 from .sim.result import SimulationResult
 from .spec import PROTOTYPE_NAMES, PrototypeSpec, load_spec
 
@@ -39,6 +45,7 @@ __all__ = [
     "aero",
     "build_simulation",
     "controllers",
+    "experiment_names",
     "load_experiment",
     "load_prototype",
     "load_spec",

@@ -40,6 +40,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_ERROR, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
 
 
+def _number(text: str) -> float:
+    """A number; its range is the schema's to check (the one validation of a setting)."""
+    try:
+        return float(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from err
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -107,7 +115,7 @@ def _say(args, *lines) -> None:
 
 def cmd_list(args) -> int:
     """Print the packaged experiments and prototypes."""
-    from .sim.experiment import list_experiments
+    from .experiment import list_experiments
 
     print("experiments:")
     for e in list_experiments():
@@ -158,20 +166,19 @@ def cmd_info(args) -> int:
 
 
 def _overrides(args) -> list:
+    """``--set`` strings, then the options' typed ``(key, value)`` pairs (checked by the schema)."""
     overrides = list(args.set or [])
-    if getattr(args, "duration", None) is not None:
-        overrides.append(f"simulation.duration={args.duration}")
-    if getattr(args, "dt", None) is not None:
-        overrides.append(f"simulation.dt={args.dt}")
-    if getattr(args, "integrator", None) is not None:
-        overrides.append(f'simulation.integrator="{args.integrator}"')
+    for option, key in (("duration", "simulation.duration"), ("dt", "simulation.dt"),
+                        ("integrator", "simulation.integrator")):
+        if getattr(args, option, None) is not None:
+            overrides.append((key, getattr(args, option)))
     return overrides
 
 
 def cmd_show(args) -> int:
     """Print an experiment's resolved configuration as TOML."""
+    from .experiment import load_experiment
     from .schema import to_toml
-    from .sim.experiment import load_experiment
 
     cfg = load_experiment(args.experiment, _overrides(args))
     print(f"# {cfg.name}: every key, its unit, and whether it is the default. Feed it back as "
@@ -182,9 +189,8 @@ def cmd_show(args) -> int:
 
 def cmd_run(args) -> int:
     """Run one experiment and print its summary."""
-    from .runner import run_experiment
+    from .experiment import build_simulation, load_experiment, run_experiment
     from .schema import to_toml
-    from .sim.experiment import build_simulation, load_experiment
     from .sim.store import check_writable_folder
 
     for option in ("speed", "force_scale", "no_wait"):
@@ -237,13 +243,10 @@ def _exit_status(result) -> int:
 
 def cmd_report(args) -> int:
     """Run e1-e4 and the ruling variants; write the reproduction page and its figures."""
-    from .report import build_report, check_docs_update
+    from .studies.report import build_report
 
-    if args.update_docs:
-        check_docs_update(args.duration, args.quick)  # before any run
-    return build_report(out=Path(args.out), docs=Path(args.docs) if args.update_docs else None,
-                        duration=args.duration, quick=args.quick, reuse=args.reuse,
-                        quiet=args.quiet)
+    return build_report(out=Path(args.out), duration=args.duration, quick=args.quick,
+                        reuse=args.reuse, quiet=args.quiet)
 
 
 def cmd_sweep(args) -> int:
@@ -270,10 +273,10 @@ def cmd_sweep(args) -> int:
 
 def cmd_demo(args) -> int:
     """Run e3 end to end: metrics, figures and a browsable HTML animation in ``--out``."""
-    from .runner import run_experiment
+    from .experiment import run_experiment
 
     out = Path(args.out)
-    overrides = [] if args.duration is None else [f"simulation.duration={args.duration}"]
+    overrides = [] if args.duration is None else [("simulation.duration", args.duration)]
     run = run_experiment("e3", overrides, out_dir=out / "e3", html=True,
                          progress=not args.quiet)
     print(_summary_table([(run.name, run.metrics)]))
@@ -357,7 +360,7 @@ def cmd_trim(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flapwing``."""
-    from .sim.experiment import experiment_names
+    from .experiment import experiment_names
 
     experiments = ", ".join(experiment_names())
     prototypes = ", ".join(PROTOTYPE_NAMES)
@@ -391,8 +394,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "figures. " + SUMMARY_HELP)
     p.add_argument("experiment", help=f"one of {experiments}, or a .toml path")
     p.add_argument("--out", help="output folder (default: out/<experiment>)")
-    p.add_argument("--duration", type=_positive_float, help="simulated time [s]")
-    p.add_argument("--dt", type=_positive_float, help="integration step [s]")
+    p.add_argument("--duration", type=_number, help="simulated time [s]")
+    p.add_argument("--dt", type=_number, help="integration step [s]")
     p.add_argument("--integrator", help=f"one of {', '.join(sorted(INTEGRATORS))}")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a setting, e.g. controller.GOmega=100 (repeatable)")
@@ -417,15 +420,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="run e1-e4 and variants, write the reproduction page",
                        description="Run e1-e4 and the ruling variants and write the "
                                    "reproduction page (reproduction.md and its figures) into "
-                                   "--out. --update-docs writes docs/reproduction.md instead; "
-                                   "it refuses a shortened run (--duration, --quick) and a git "
-                                   "tree with uncommitted changes.")
+                                   "--out. (The repository's docs/reproduction.md is written "
+                                   "by scripts/update_reproduction.py.)")
     p.add_argument("--out", default="out/report",
                    help="where the runs and the page go (default: %(default)s)")
-    p.add_argument("--update-docs", action="store_true",
-                   help="write the page and its figures into --docs (full runs, clean tree)")
-    p.add_argument("--docs", default="docs",
-                   help="docs folder for --update-docs (default: %(default)s)")
     p.add_argument("--duration", type=_positive_float, default=None,
                    help="override every run's duration [s] (default: the files' 10 s)")
     p.add_argument("--quick", action="store_true", help="main runs only, no variants")
@@ -446,7 +444,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="run e3 with figures, metrics and an HTML animation",
                        description="Run e3 end to end. " + SUMMARY_HELP)
     p.add_argument("--out", default="out", help="output folder (default: %(default)s)")
-    p.add_argument("--duration", type=_positive_float, help="simulated time [s]")
+    p.add_argument("--duration", type=_number, help="simulated time [s]")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("view", help="show a prototype in meshcat (127.0.0.1 only)")

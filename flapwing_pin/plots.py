@@ -253,13 +253,16 @@ def plot_result(result: SimulationResult, folder, prefix: str = "", section_name
                 layout=None, formats=("png",)) -> list[Path]:
     """Write the standard figures of a run into ``folder`` in each of ``formats``.
 
-    Returns the paths written. ``formats``: ``"png"`` and/or ``"svg"``.
+    Returns the paths written. ``formats``: ``"png"`` and/or ``"svg"``. ``section_names`` and
+    ``layout`` (the controller's Ω layout) default to what the result recorded.
     """
     unknown = [f for f in formats if f not in FORMATS]
     if unknown or not formats:
         raise FlapwingValueError(f"figure formats must be among {FORMATS}, got {formats!r}")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    section_names = section_names or result.config.get("section_names") or None
+    layout = layout if layout is not None else result.layout()
     paths = []
     figs = result_figures(result, section_names, layout)
     with style_context():

@@ -46,6 +46,7 @@ from pydantic.dataclasses import dataclass as schema
 from ._progress import progress_bar
 from ._toml import read_toml
 from .errors import FlapwingError, FlapwingValueError, ModelFileError
+from .experiment import build_simulation, load_experiment
 from .schema import (
     NAME_PATTERN,
     STRICT,
@@ -57,12 +58,13 @@ from .schema import (
     setting,
     validate,
 )
-from .sim.experiment import build_simulation, load_experiment
 from .sim.metrics import compute_metrics
 from .sim.store import atomic_write_text, writable_folder
 
 log = logging.getLogger(__name__)
 TABLE = "sweep.csv"
+# The key of load_sweep's validated base configuration (not part of the sweep file).
+BASE_CONFIG = "base_config"
 TIMING_COLUMNS = ("wall_time_s", "real_time_factor")  # differ between runs of the same case
 
 
@@ -75,21 +77,9 @@ class SweepCase:
     inputs: tuple  # ((key, value), ...)
 
     @property
-    def overrides(self) -> list[str]:
-        """``key=value`` override strings (TOML values)."""
-        return [f"{k}={_toml_value(v)}" for k, v in self.inputs]
-
-
-def _toml_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+    def overrides(self) -> list[tuple]:
+        """The case's typed ``(key, value)`` patches of the sweep's base configuration."""
+        return list(self.inputs)
 
 
 @schema(config=STRICT)
@@ -179,13 +169,38 @@ def load_sweep(path) -> dict:
     base = str(checked.base)
     if not Path(base).is_absolute() and (path.parent / base).is_file():
         cfg["base"] = str((path.parent / base).resolve())
-    for case in sweep_cases(cfg):
+    try:
+        base_config = load_experiment(cfg["base"], list(cfg.get("set", [])))
+    except FlapwingError as err:
+        raise FlapwingValueError(f"{path}: the base with the common overrides: {err}") from None
+    for key, value in _values_to_check(checked):
         try:
-            load_experiment(cfg["base"], list(cfg.get("set", [])) + case.overrides)
+            load_experiment(base_config, [(key, value)])
         except FlapwingError as err:
-            inputs = ", ".join(f"{k}={v!r}" for k, v in case.inputs)
-            raise FlapwingValueError(f"{path}: case {case.index} ({inputs}): {err}") from None
+            raise FlapwingValueError(f"{path}: {key} = {value!r}: {err}") from None
+    cfg[BASE_CONFIG] = base_config
     return cfg
+
+
+def _values_to_check(checked) -> list[tuple]:
+    """Each value a case can set, once: every grid value, and each draw's bounds or choices.
+
+    A case is validated once, when it runs; here every key and value is checked against the
+    base alone, so a misspelled key or a value out of range fails before any case runs.
+    """
+    values = [(key, value) for key, grid in checked.grid.items() for value in grid]
+    draws = dict(checked.random or {})
+    draws.pop("count", None)
+    draws.pop("seed", None)
+    for key, draw in draws.items():
+        kind = draw.get("kind", "uniform")
+        if kind in ("uniform", "integer"):
+            values += [(key, draw["low"]), (key, draw["high"])]
+        elif kind == "normal":
+            values.append((key, float(draw.get("mean", 0.0))))
+        else:
+            values += [(key, v) for v in draw["values"]]
+    return values
 
 
 def _check_draw(draw, key: str, where: str) -> None:
@@ -246,9 +261,11 @@ def sweep_cases(cfg: dict) -> list[SweepCase]:
     return cases
 
 
-def run_case(base: str, common: list, case: SweepCase) -> dict:
+def run_case(base, case: SweepCase) -> dict:
     """Simulate one case and return its table row; never raises for a bad case.
 
+    ``base``: the sweep's validated base configuration (an :class:`ExperimentConfig` with
+    the common overrides applied); the case's patches are applied to it and validated once.
     Any error in the case (bad input, a fault in the run, a bug) gives a row with status
     ``failed`` and the message; only Ctrl-C stops the sweep.
     """
@@ -256,10 +273,10 @@ def run_case(base: str, common: list, case: SweepCase) -> dict:
     row.update({f"in.{k}": v for k, v in case.inputs})
     start = time.perf_counter()
     try:
-        sim = build_simulation(load_experiment(base, list(common) + case.overrides))
+        sim = build_simulation(load_experiment(base, case.overrides))
         result = sim.run()
-        layout = getattr(sim.controller, "aero", None)
-        metrics = compute_metrics(result, layout.layout if layout is not None else None)
+        aero = sim.controller.aero
+        metrics = compute_metrics(result, aero.layout if aero is not None else None)
     except Exception as err:  # noqa: BLE001 - one bad case must not stop the sweep
         message = str(err) if isinstance(err, FlapwingError) else f"{type(err).__name__}: {err}"
         row.update({"status": "failed", "message": message,
@@ -276,7 +293,7 @@ def run_case(base: str, common: list, case: SweepCase) -> dict:
     if "steady_lift_N" in metrics:
         row["steady_lift_min_N"], row["steady_lift_max_N"] = metrics["steady_lift_N"]
     row["lyapunov_max_increase"] = metrics.get("lyapunov_max_increase")
-    if getattr(sim, "flight", None) is not None and result.t.size > 1:
+    if sim.flight is not None and result.t.size > 1:
         from .flight.loads import FLIGHT_GOALS, flight_errors
 
         flight = flight_errors(sim, result)
@@ -368,7 +385,8 @@ def _claim_folder(out: Path, cfg: dict, total: int) -> None:
     elif (out / TABLE).is_file() or (out / RECORDS).is_dir():
         raise FlapwingValueError(f"{out} holds sweep results without a {STATE}; give a new "
                                  "--out to start this sweep")
-    atomic_write_text(state, json.dumps({"sweep_sha256": digest, "sweep": cfg,
+    written = {k: v for k, v in cfg.items() if k != BASE_CONFIG}
+    atomic_write_text(state, json.dumps({"sweep_sha256": digest, "sweep": written,
                                          "cases": total}, indent=2, default=str))
 
 
@@ -433,7 +451,7 @@ def run_sweep(cfg: dict, out_dir, workers: int = 2, scheduler: str | None = None
     bar = progress_bar(len(rows) + len(todo) - sum(c.case_id in rows for c in todo), "sweep",
                        progress, unit="case",
                        initial=len(rows) - sum(c.case_id in rows for c in todo))
-    base, common = cfg["base"], list(cfg.get("set", []))
+    base = cfg.get(BASE_CONFIG) or load_experiment(cfg["base"], list(cfg.get("set", [])))
 
     def finish(row):
         atomic_write_text(out / RECORDS / f"{row['case_id']}.json",
@@ -446,16 +464,16 @@ def run_sweep(cfg: dict, out_dir, workers: int = 2, scheduler: str | None = None
     try:
         if scheduler is None and workers == 0:
             for case in todo:
-                finish(run_case(base, common, case))
+                finish(run_case(base, case))
         elif todo:
-            _run_dask(base, common, todo, finish, workers, scheduler)
+            _run_dask(base, todo, finish, workers, scheduler)
     finally:
         bar.close()
     # The table on disk is the result: return it as a reader would see it.
     return read_table(out / TABLE)
 
 
-def _run_dask(base, common, todo, finish, workers, scheduler):
+def _run_dask(base, todo, finish, workers, scheduler):
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError as err:
@@ -476,7 +494,7 @@ def _run_dask(base, common, todo, finish, workers, scheduler):
     else:
         client = Client(scheduler)
     try:
-        futures = [client.submit(run_case, base, common, case, pure=False) for case in todo]
+        futures = [client.submit(run_case, base, case, pure=False) for case in todo]
         try:
             for _, row in as_completed(futures, with_results=True):
                 finish(row)
@@ -522,7 +540,7 @@ def key_label(key: str) -> str:
 
     A key the schema does not document keeps its name; a quantity without a unit gets ``[–]``.
     """
-    from .sim.config import ExperimentConfig
+    from .experiment.config import ExperimentConfig
 
     for row_key, _, _, unit, doc in schema_rows(ExperimentConfig):
         if re.sub(r"\{[^}]*\}", "", row_key) == key and doc:

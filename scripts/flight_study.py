@@ -23,13 +23,13 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from flapwing_pin.experiment.build import build_simulation, load_experiment
+from flapwing_pin.experiment.flight import design_gust_lengths
+from flapwing_pin.experiment.run import run_experiment
 from flapwing_pin.flight.defaults import STATE_WEIGHTS
 from flapwing_pin.flight.loads import FLIGHT_GOALS, wind_speed_changes
-from flapwing_pin.flight.setup import design_gust_lengths
 from flapwing_pin.flight.trim import analyse, multipliers_figure, write_trim
 from flapwing_pin.model import load_prototype
-from flapwing_pin.runner import run_experiment
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
 
 ROOT = Path(__file__).resolve().parent.parent
 STEADY = 'aero.wind={kind="steady", mean=[-11.0, 0.0, 0.0]}'

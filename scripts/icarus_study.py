@@ -26,8 +26,8 @@ from flapwing_pin.aero import (
     BasisCoefficients,
     QuasiSteadyAero,
 )
-from flapwing_pin.flight.loads import sweep, trim_search
-from flapwing_pin.runner import run_experiment
+from flapwing_pin.experiment.run import run_experiment
+from flapwing_pin.studies.mount import sweep, trim_search
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -13,8 +13,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from flapwing_pin.experiment.config import ExperimentConfig
 from flapwing_pin.schema import schema_rows
-from flapwing_pin.sim.config import ExperimentConfig
 from flapwing_pin.spec import PrototypeFile
 from flapwing_pin.sweep import SweepFile
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.experiment.build import build_simulation, load_experiment
 from flapwing_pin.viewer import ResultReplay, Viewer, export_html
 from flapwing_pin.viewer.browser import file_url, screenshot
 

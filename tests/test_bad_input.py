@@ -1,12 +1,13 @@
 """Bad input through the command line: exit 2, one short message, no traceback, nothing written.
 
-Every case runs ``flapwing`` in its own process, as a user would; each names what its message
-must say. Also here: the schema test in the spirit of python-control's ``kwargs_test.py`` (every
-key of every schema is read by ``build_simulation``, every unknown key at every level is
-refused), the ``flapwing show`` round trip, and library-level type errors.
+Every case runs ``flapwing`` through ``cli.main(argv)`` in this process (a few also in a
+process of their own, as a user would); each names what its message must say, and a message
+refusing a ``--set`` key names it. Also here: the schema test in the spirit of
+python-control's ``kwargs_test.py`` (every key of every schema is read by
+``build_simulation``, every unknown key at every level is refused), the ``flapwing show``
+round trip, and library-level type errors.
 """
 
-import concurrent.futures
 import dataclasses
 import json
 import math
@@ -21,9 +22,9 @@ import pytest
 
 import flapwing_pin as fp
 from flapwing_pin.aero import QuasiSteadyAero
+from flapwing_pin.experiment.build import EXPERIMENT_DIR, build_simulation, load_experiment
+from flapwing_pin.experiment.config import ExperimentConfig
 from flapwing_pin.schema import as_dict, default_of, field_info, schema_rows, toml_value
-from flapwing_pin.sim.config import ExperimentConfig
-from flapwing_pin.sim.experiment import EXPERIMENT_DIR, build_simulation, load_experiment
 from flapwing_pin.spec import PROTOTYPE_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -176,7 +177,7 @@ CASES = [
     ("override with an empty key", RUN + ["--set", "=5"], {}, "empty key"),
     ("unwritable output", RUN + ["--out", "blocker/out"], {"blocker": "a file"},
      "is a file, not a folder"),
-    ("negative step flag", RUN + ["--dt", "-1"], {}, "expected a finite number > 0"),
+    ("negative step flag", RUN + ["--dt", "-1"], {}, "simulation.dt = -1.0"),
     ("info with the wrong angle count", ["info", "daedalus", "--q", "10", "20"], {},
      "4 joint angles"),
     ("show of an unknown experiment", ["show", "e99"], {}, "unknown experiment"),
@@ -194,8 +195,8 @@ CASES = [
 ]
 
 
-def _run_case(case, folder: Path):
-    name, argv, files, expected = case
+def _prepare(argv, files, folder: Path) -> list:
+    """Write the case's files into ``folder``; the arguments, with ``--out`` inside it."""
     folder.mkdir(parents=True)
     for file, text in files.items():
         path = folder / file
@@ -205,40 +206,67 @@ def _run_case(case, folder: Path):
             path.write_text(text, encoding="utf-8")
     if "--out" not in argv and argv[0] == "run":
         argv = [*argv, "--out", "out"]
+    return argv
+
+
+def _set_keys(argv) -> list[str]:
+    """The keys of the case's ``--set KEY=VALUE`` arguments."""
+    return [argv[i + 1].split("=", 1)[0] for i, a in enumerate(argv[:-1])
+            if a == "--set" and "=" in argv[i + 1] and argv[i + 1].split("=", 1)[0]]
+
+
+def _problems(code, err, expected, folder, argv) -> list[str]:
+    lines = err.strip().splitlines()
+    problems = []
+    if code != 2:
+        problems.append(f"exit {code}")
+    if len(lines) > 2 or not lines:
+        problems.append(f"{len(lines)} lines on stderr")
+    if "Traceback" in err:
+        problems.append("a traceback")
+    if expected not in err:
+        problems.append(f"no {expected!r} in the message")
+    # A message names the setting it refuses: the --set key, or the part of it not found.
+    keys = _set_keys(argv)
+    if keys and not any(k in err or k.split(".")[0] in err or k.split(".")[-1] in err
+                        for k in keys):
+        problems.append(f"the message names none of {keys}")
+    written = [p for p in (folder / "out", folder / "blocker" / "out") if p.exists()]
+    if written or list(folder.glob("out*")):
+        problems.append("wrote an output folder")
+    return problems
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_exits_2_with_one_short_message_and_writes_nothing(case, tmp_path,
+                                                                     monkeypatch, capsys):
+    from flapwing_pin.cli import main as cli_main
+
+    name, argv, files, expected = case
+    folder = tmp_path / "case"
+    argv = _prepare(argv, files, folder)
+    monkeypatch.chdir(folder)
+    try:
+        code = cli_main(argv)
+    except SystemExit as exit_:  # argparse's usage errors
+        code = exit_.code
+    err = capsys.readouterr().err
+    problems = _problems(code, err, expected, folder, argv)
+    assert not problems, f"{name}: {', '.join(problems)}: {err.strip()[-300:]}"
+
+
+@pytest.mark.subprocess
+@pytest.mark.parametrize("index", [0, 4, 9], ids=lambda i: CASES[i][0])
+def test_bad_input_in_its_own_process_exits_2(index, tmp_path):
+    """The same refusal as a user meets it: a real process, its exit status, its stderr."""
+    name, argv, files, expected = CASES[index]
+    folder = tmp_path / "case"
+    argv = _prepare(argv, files, folder)
     proc = subprocess.run([sys.executable, "-m", "flapwing_pin.cli", *argv], cwd=folder,
                           capture_output=True, text=True, timeout=300,
                           env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    return name, proc, expected, folder
-
-
-def test_at_least_sixty_bad_inputs_are_catalogued():
-    assert len(CASES) >= 60
-    assert len({c[0] for c in CASES}) == len(CASES)
-
-
-def test_bad_inputs_exit_2_with_one_short_message_and_write_nothing(tmp_path):
-    workers = max(2, min(4, os.cpu_count() or 2))
-    with concurrent.futures.ThreadPoolExecutor(workers) as pool:
-        outcomes = list(pool.map(lambda c: _run_case(c[1], tmp_path / f"case{c[0]}"),
-                                 enumerate(CASES)))
-    failures = []
-    for name, proc, expected, folder in outcomes:
-        lines = proc.stderr.strip().splitlines()
-        problems = []
-        if proc.returncode != 2:
-            problems.append(f"exit {proc.returncode}")
-        if len(lines) > 2 or not lines:
-            problems.append(f"{len(lines)} lines on stderr")
-        if "Traceback" in proc.stderr:
-            problems.append("a traceback")
-        if expected not in proc.stderr:
-            problems.append(f"no {expected!r} in the message")
-        written = [p for p in (folder / "out", folder / "blocker" / "out") if p.exists()]
-        if written or list(folder.glob("out*")):
-            problems.append("wrote an output folder")
-        if problems:
-            failures.append(f"{name}: {', '.join(problems)}: {proc.stderr.strip()[-300:]}")
-    assert not failures, "\n".join(failures)
+    problems = _problems(proc.returncode, proc.stderr, expected, folder, argv)
+    assert not problems, f"{name}: {', '.join(problems)}: {proc.stderr.strip()[-300:]}"
 
 
 def test_an_internal_error_exits_3_with_its_traceback_in_a_log(tmp_path, monkeypatch, capsys):

@@ -31,16 +31,16 @@ from flapwing_pin.controllers import (
     FloatingBaseInversion,
     Reference,
 )
-from flapwing_pin.sim import Plant, Simulation, SimulationSettings, thesis_flapping
-from flapwing_pin.sim.compiled import probe
-from flapwing_pin.sim.compiled.tables import (
+from flapwing_pin.experiment.build import build_simulation, load_experiment
+from flapwing_pin.kernel import probe
+from flapwing_pin.kernel.tables import (
     air_record,
     law_record,
     model_record,
     model_view,
     truth_record,
 )
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.sim import Plant, Simulation, SimulationSettings, thesis_flapping
 from flapwing_pin.sim.integrators import get_integrator
 
 STATES = 100

@@ -334,7 +334,7 @@ def test_a_result_naming_markup_is_refused_before_export(tmp_path):
 
 
 def test_report_reuses_a_run_only_when_its_settings_match(tmp_path, caplog):
-    from flapwing_pin.report import _run_or_reuse
+    from flapwing_pin.studies.report import _run_or_reuse
 
     first = _run_or_reuse("e3", ["simulation.duration=0.05"], tmp_path / "e3", reuse=True)
     same = _run_or_reuse("e3", ["simulation.duration=0.05"], tmp_path / "e3", reuse=True)

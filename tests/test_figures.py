@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from flapwing_pin.errors import FlapwingError
+from flapwing_pin.experiment.run import run_experiment
 from flapwing_pin.plots import plot_result, result_figures
-from flapwing_pin.runner import run_experiment
 from flapwing_pin.sweep import key_label, summary_plots
 
 UNIT = re.compile(r"\[[^\]]+\]")

@@ -15,16 +15,16 @@ from scipy.linalg import solve_discrete_are
 
 from flapwing_pin.errors import FlapwingValueError
 from flapwing_pin.flight.control import (
-    FREE_IN_AIR,
+    LEFT_OUT_IN_AIR,
     N_AUGMENTED,
     N_INPUT,
     N_STATE,
     StrokeMap,
     closed_loop_multipliers,
     controllability,
-    free_coordinates,
     lifted,
     lqr_gain,
+    speed_left_out,
 )
 
 
@@ -146,9 +146,9 @@ def test_free_position_is_left_out_exactly(phases):
     a[:, :, 0] = 0.0
     a[:, 0, 0] = 1.0  # x moves with the others, nothing moves with x
     az, bz = StrokeMap(a, m.B_old, m.B_new).augmented()
-    free = free_coordinates("air")
-    assert free == FREE_IN_AIR and free_coordinates("ground") == ()
-    gains = lqr_gain(az, bz, **KW, free=free)
+    free = speed_left_out("air")
+    assert free == LEFT_OUT_IN_AIR and speed_left_out("ground") == ()
+    gains = lqr_gain(az, bz, **KW, left_out=free)
     assert gains.shape == (phases, N_INPUT, N_AUGMENTED)
     assert np.all(gains[:, :, list(free)] == 0.0)
     keep = [i for i in range(N_AUGMENTED) if i not in free]
@@ -175,6 +175,6 @@ def test_free_position_is_left_out_exactly(phases):
 def test_bad_free_coordinates_are_refused():
     az, bz = _map(np.random.default_rng(2), 2).augmented()
     with pytest.raises(FlapwingValueError, match="free coordinates"):
-        lqr_gain(az, bz, **KW, free=(N_AUGMENTED,))
+        lqr_gain(az, bz, **KW, left_out=(N_AUGMENTED,))
     with pytest.raises(FlapwingValueError, match="speed_reference"):
-        free_coordinates("wind")
+        speed_left_out("wind")

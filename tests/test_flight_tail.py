@@ -199,7 +199,7 @@ def test_the_tailed_orbit_is_longitudinally_stable_and_controllable():
     assert [m["kind"].split(":")[0] for m in unstable] == ["lateral"]
     assert analysis.controllability["controllable"] and analysis.controllability["n"] == 23
     assert np.abs(analysis.closed_loop).max() < 0.99
-    assert not analysis.stroke_map.unused
+    assert not analysis.stroke_map.left_out_inputs
     dyn = CompiledBodyDynamics(model, QuasiSteadyAero(model, wind=(-AIRSPEED, 0.0, 0.0)),
                                stall_coefficients())
     law = dyn.law(orbit.frequency, orbit.parameters)

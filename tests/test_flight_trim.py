@@ -19,9 +19,11 @@ from flapwing_pin.aero.coefficients import stall_coefficients
 from flapwing_pin.aero.quasi_steady import QuasiSteadyAero
 from flapwing_pin.cli import main
 from flapwing_pin.errors import FlapwingValueError
+from flapwing_pin.experiment.flight import trim_for
+from flapwing_pin.experiment.run import run_experiment
 from flapwing_pin.flight.control import (
     DEFAULT_STATE_WEIGHTS,
-    FREE_IN_AIR,
+    LEFT_OUT_IN_AIR,
     StrokeController,
     closed_loop_multipliers,
     controllability,
@@ -43,11 +45,9 @@ from flapwing_pin.flight.orbit import (
     periodicity_defect,
     retract,
 )
-from flapwing_pin.flight.setup import trim_for
 from flapwing_pin.flight.stroke import StrokeTrajectory
 from flapwing_pin.flight.trim import neutral_subspace
 from flapwing_pin.model import load_prototype
-from flapwing_pin.runner import run_experiment
 
 AIRSPEED = 11.0  # [m/s]
 STEADY = 'aero.wind={kind="steady", mean=[-11.0, 0.0, 0.0]}'
@@ -64,7 +64,7 @@ def trim():
     aero = QuasiSteadyAero(model, wind=(-AIRSPEED, 0.0, 0.0))
     # The tailless Icarus's analysis with the default weights, as the flight experiments that
     # fly it (TAILLESS) cache it.
-    from flapwing_pin.sim.config import FlightConfig
+    from flapwing_pin.experiment.config import FlightConfig
 
     flight = FlightConfig()
     analysis = trim_for(model, aero.sections, coefficients, AIRSPEED, flight.frequency_hz,
@@ -156,9 +156,9 @@ def test_updates_within_the_stroke_split_the_monodromy(trim):
                                atol=1e-6 * np.abs(whole).max())
     az, bz = split.augmented()
     # Icarus has no tail: the elevator (parameter 8) moves nothing, so it is left out.
-    unused = split.unused_coordinates
-    assert split.unused == (8,) and unused == (20,)
-    gains = lqr_gain(az, bz, free=unused)
+    unused = split.left_out_coordinates
+    assert split.left_out_inputs == (8,) and unused == (20,)
+    gains = lqr_gain(az, bz, left_out=unused)
     assert gains.shape == (4, 9, 23) and not gains[:, 8].any() and not gains[:, :, 20].any()
     assert np.abs(closed_loop_multipliers(az, bz, gains, unused)).max() < 0.99
     assert controllability(*reduced(az, bz, unused))["stabilisable"]
@@ -255,9 +255,9 @@ def test_airspeed_design_keeps_the_body_gain(trim):
     assert az_g.shape[1:] == (26, 26) and np.all(decay < 1.0)
     gains, lam = design(stroke_map, decay)
     az, bz = stroke_map.augmented()
-    body = lqr_gain(az, bz, free=FREE_IN_AIR + stroke_map.unused_coordinates)
+    body = lqr_gain(az, bz, left_out=LEFT_OUT_IN_AIR + stroke_map.left_out_coordinates)
     np.testing.assert_allclose(gains[:, :, :23], body, rtol=0, atol=1e-8 * np.abs(body).max())
-    assert np.all(gains[:, :, list(FREE_IN_AIR)] == 0.0) and np.abs(gains[:, :, 23:]).max() > 0
+    assert np.all(gains[:, :, list(LEFT_OUT_IN_AIR)] == 0.0) and np.abs(gains[:, :, 23:]).max() > 0
     # A body carried by the gust (its velocity changed by R(x_i)ᵀ g) has no forward-speed
     # error through the air; over the ground (v, w) it has.
     g = np.array([0.4, -0.3, 0.2])
@@ -275,8 +275,8 @@ def test_design_gust_lengths_follow_the_wind():
     turbulence's scale lengths, else (no turbulence) the standard's at 10 m."""
     from flapwing_pin.aero.quasi_steady import Wind
     from flapwing_pin.aero.wind import DrydenTurbulence, low_altitude_lengths
-    from flapwing_pin.flight.setup import design_gust_lengths
-    from flapwing_pin.sim.config import FlightConfig
+    from flapwing_pin.experiment.config import FlightConfig
+    from flapwing_pin.experiment.flight import design_gust_lengths
 
     turbulence = Wind(DrydenTurbulence(mean=(-11.0, 0.0, 0.0), altitude=30.0, duration=1.0))
     np.testing.assert_allclose(design_gust_lengths(FlightConfig(), turbulence),
@@ -284,7 +284,7 @@ def test_design_gust_lengths_follow_the_wind():
     assert design_gust_lengths(FlightConfig(gust_lengths_m=(5.0, 6.0, 7.0)),
                                turbulence) == (5.0, 6.0, 7.0)
     assert design_gust_lengths(FlightConfig(), Wind((-11.0, 0.0, 0.0))) == GUST_LENGTHS
-    from flapwing_pin.flight.setup import _pitot
+    from flapwing_pin.experiment.flight import _pitot
 
     where = np.array([0.3, -0.1, 0.2])
     np.testing.assert_allclose(_pitot(turbulence)(0.4, where),
@@ -336,14 +336,14 @@ def test_holding_the_airspeed_follows_the_standards_gusts(tmp_path):
         assert air[key] is not None and air[key] < 2 * FLIGHT_GOALS[key], (key, air)
     model = load_prototype("icarus", fixed_base=False)
     aero = QuasiSteadyAero(model, wind=(-AIRSPEED, 0.0, 0.0))
-    from flapwing_pin.sim.config import FlightConfig
+    from flapwing_pin.experiment.config import FlightConfig
 
     flight = FlightConfig()
     analysis = trim_for(model, aero.sections, stall_coefficients(), AIRSPEED,
                         flight.frequency_hz, aero.rho, flight.state_weights,
                         flight.input_weight, flight.updates_per_stroke, "air")
     assert analysis.closed_loop.size == 20 and np.abs(analysis.closed_loop).max() < 0.99
-    assert np.all(analysis.gain[:, :, list(FREE_IN_AIR)] == 0.0)
+    assert np.all(analysis.gain[:, :, list(LEFT_OUT_IN_AIR)] == 0.0)
 
 
 @pytest.mark.parametrize("updates,bird", [(1, "tail"), (4, "tail"), (4, "tailless")])

@@ -15,16 +15,16 @@ from flapwing_pin.aero import (
     QuasiSteadyAero,
 )
 from flapwing_pin.controllers import FloatingBaseInversion
+from flapwing_pin.experiment.build import build_simulation, load_experiment
 from flapwing_pin.flight.loads import (
     body_pose,
     flapping_trajectory,
     mount_wrench,
     prescribed_loads,
     roll_pitch_yaw,
-    trim_search,
 )
 from flapwing_pin.sim import Plant, Simulation, SimulationSettings
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.studies.mount import trim_search
 
 HEAD_WIND = (-5.0, 0.0, 0.0)
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from flapwing_pin.errors import FlapwingTypeError, FlapwingValueError
+from flapwing_pin.experiment.build import build_simulation, load_experiment
 from flapwing_pin.sim import SimulationSettings
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
 from flapwing_pin.sim.live import Frame, Observer, frame_steps
 
 DURATION = 0.5  # [s] simulated

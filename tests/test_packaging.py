@@ -23,7 +23,7 @@ def test_wheel_contains_data_and_works_without_the_checkout(tmp_path):
     zipfile.ZipFile(wheel).extractall(site)
     code = ("import flapwing_pin as fp, numpy as np; m = fp.load_prototype('larus'); "
             "print(fp.__file__); print(m.mass_matrix(np.zeros(4))[0, 0]); "
-            "from flapwing_pin.sim.experiment import load_experiment; "
+            "from flapwing_pin.experiment.build import load_experiment; "
             "print(load_experiment('e3').name)")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=tmp_path, env={"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"},
@@ -46,11 +46,11 @@ def test_read_only_install_compiles_the_kernel_into_the_user_cache(tmp_path):
     assert build.returncode == 0, build.stderr[-2000:]
     site = tmp_path / "site"
     zipfile.ZipFile(next((tmp_path / "dist").glob("flapwing_pin-*.whl"))).extractall(site)
-    (site / "flapwing_pin" / "sim" / "compiled" / "__pycache__").write_text("not a folder")
+    (site / "flapwing_pin" / "kernel" / "__pycache__").write_text("not a folder")
     for path in sorted(site.rglob("*"), reverse=True):
         path.chmod(0o555 if path.is_dir() else 0o444)
     user_cache = tmp_path / "user-cache"
-    code = ("from flapwing_pin.sim.experiment import build_simulation, load_experiment; "
+    code = ("from flapwing_pin.experiment.build import build_simulation, load_experiment; "
             "r = build_simulation(load_experiment('e3', ['simulation.duration=0.005'])).run(); "
             "print(r.info['backend']['name'], r.status)")
     env = {"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin", "HOME": str(tmp_path),

@@ -1,6 +1,7 @@
 """The report's outputs and refusals, the terminal output of the verbs, and the CSV export."""
 
 import hashlib
+import importlib.util
 import os
 import subprocess
 import sys
@@ -12,12 +13,20 @@ import pytest
 from flapwing_pin.cli import build_parser
 from flapwing_pin.cli import main as cli_main
 from flapwing_pin.errors import FlapwingError, ModelFileError
-from flapwing_pin.report import check_docs_update
-from flapwing_pin.runner import run_experiment
+from flapwing_pin.experiment.run import run_experiment
 from flapwing_pin.sim.result import SimulationResult, read_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+
+
+def check_clean_tree(repo):
+    """scripts/update_reproduction.py's check, loaded from the script."""
+    spec = importlib.util.spec_from_file_location("update_reproduction",
+                                                  ROOT / "scripts" / "update_reproduction.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    return script.check_clean_tree(repo)
 
 
 def _tree_hash(folder: Path) -> str:
@@ -41,18 +50,7 @@ def test_report_out_leaves_docs_untouched(tmp_path, capsys):
     assert _tree_hash(ROOT / "docs") == before
 
 
-@pytest.mark.parametrize("argv", [["--duration", "1"], ["--quick"]])
-def test_update_docs_refuses_a_shortened_run(argv, tmp_path, capsys):
-    before = _tree_hash(ROOT / "docs")
-    code = cli_main(["report", "--update-docs", "--out", str(tmp_path / "r"), *argv])
-    assert code == 2
-    err = capsys.readouterr().err
-    assert f"--update-docs needs the full runs; {argv[0]} shortens them" in err
-    assert not (tmp_path / "r").exists()
-    assert _tree_hash(ROOT / "docs") == before
-
-
-def test_update_docs_refuses_a_dirty_tree(tmp_path):
+def test_update_reproduction_refuses_a_dirty_tree(tmp_path):
     def git(*args):
         subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
 
@@ -60,10 +58,10 @@ def test_update_docs_refuses_a_dirty_tree(tmp_path):
     (tmp_path / "a.txt").write_text("a")
     git("add", "a.txt")
     git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "a")
-    check_docs_update(repo=tmp_path)  # clean: accepted
+    check_clean_tree(repo=tmp_path)  # clean: accepted
     (tmp_path / "a.txt").write_text("changed")
     with pytest.raises(FlapwingError, match="needs a clean git tree"):
-        check_docs_update(repo=tmp_path)
+        check_clean_tree(repo=tmp_path)
 
 
 def test_every_verb_takes_quiet():

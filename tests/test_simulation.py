@@ -10,7 +10,8 @@ import pytest
 import flapwing_pin as fp
 from flapwing_pin.cli import main as cli_main
 from flapwing_pin.controllers import ComputedTorque
-from flapwing_pin.runner import run_experiment
+from flapwing_pin.experiment.build import build_simulation, list_experiments, load_experiment
+from flapwing_pin.experiment.run import run_experiment
 from flapwing_pin.sim import (
     FunctionTrajectory,
     Plant,
@@ -20,7 +21,6 @@ from flapwing_pin.sim import (
     SplineTrajectory,
     thesis_flapping,
 )
-from flapwing_pin.sim.experiment import build_simulation, list_experiments, load_experiment
 from flapwing_pin.sim.metrics import compute_metrics, settling_time
 
 EXPERIMENTS = ("e1", "e2", "e3", "e4", "e5", "e6", "e7", "e8")
@@ -192,7 +192,7 @@ def test_settings_validation():
         SimulationSettings(dt=-1.0)
     with pytest.raises(fp.FlapwingError, match="unknown integrator 'leapfrog'"):
         SimulationSettings(integrator="leapfrog")
-    with pytest.raises(fp.FlapwingError, match="control_dt must be >= dt"):
+    with pytest.raises(fp.FlapwingError, match="control_dt = 0.0001 s is shorter than dt"):
         SimulationSettings(dt=1e-3, control_dt=1e-4)
 
 

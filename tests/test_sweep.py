@@ -9,9 +9,9 @@ import flapwing_pin as fp
 from flapwing_pin.aero.wind import DrydenTurbulence, SineGust, low_altitude_lengths
 from flapwing_pin.cli import main as cli_main
 from flapwing_pin.errors import FlapwingValueError
+from flapwing_pin.experiment.build import build_simulation, load_experiment, uncertainty_factors
+from flapwing_pin.experiment.config import UncertaintyConfig
 from flapwing_pin.flight.defaults import GUST_LENGTHS
-from flapwing_pin.sim.config import UncertaintyConfig
-from flapwing_pin.sim.experiment import build_simulation, load_experiment, uncertainty_factors
 from flapwing_pin.sweep import (
     TIMING_COLUMNS,
     load_sweep,
@@ -57,7 +57,7 @@ def test_seeded_draws_are_reproducible_and_stored():
     assert a == b
     cfg2 = dict(cfg, random=dict(cfg["random"], seed=12))
     assert [c.inputs for c in sweep_cases(cfg2)] != [c.inputs for c in a]
-    row = run_case(cfg["base"], cfg["set"], a[5])
+    row = run_case(cfg["base_config"], a[5])
     for key, value in a[5].inputs:
         assert row[f"in.{key}"] == value
 

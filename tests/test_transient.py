@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from flapwing_pin.errors import FlapwingValueError
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.experiment.build import build_simulation, load_experiment
 from flapwing_pin.sim.metrics import compute_metrics
 from flapwing_pin.sim.peaks import StepPeaks
 from flapwing_pin.sim.transient import refine_start

@@ -1,5 +1,6 @@
 """The meshcat viewer: loopback-only server, scene, arrows, HTML export, browser rendering."""
 
+import ast
 import base64
 import importlib.util
 import ipaddress
@@ -19,12 +20,13 @@ from PIL import Image
 
 import flapwing_pin as fp
 from flapwing_pin.errors import FlapwingError, FlapwingTypeError, FlapwingValueError, ModelFileError
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.experiment.build import build_simulation, load_experiment
 from flapwing_pin.sim.result import SimulationResult
 from flapwing_pin.viewer import (
     ResultReplay,
     RobotScene,
     Viewer,
+    drawing,
     export_html,
     export_main,
     play_main,
@@ -84,7 +86,7 @@ def _animation(html: str) -> list:
 
 
 def _expected_clip_paths(replay: ResultReplay) -> set:
-    root = f"/meshcat/{viewer_module.ROOT}"
+    root = f"/meshcat/{drawing.ROOT}"
     paths = {f"{root}/robot/{v.name}" for v in replay.scene.visuals}
     paths |= {f"{root}/forces/{kind}/{s}" for kind in ("lift", "drag") for s in replay.sections}
     return paths
@@ -217,7 +219,7 @@ def test_show_frames_toggles_the_frames_node(viewer):
     viewer.show(viewer.model.home())
     html = viewer.static_html()
     viewer.show_frames(False)
-    frames_path = f"/meshcat/{viewer_module.ROOT}/frames"
+    frames_path = f"/meshcat/{drawing.ROOT}/frames"
     props = [c for c in _commands(html) if c["type"] == "set_property" and c["path"] == frames_path]
     assert props and props[-1]["property"] == "visible" and props[-1]["value"] is True
     triads = [c for c in _commands(html) if c["type"] == "set_object"
@@ -251,12 +253,55 @@ def test_arrows_are_the_simulated_section_forces(e3_dir):
 def test_arrow_pose_points_along_the_vector(rng):
     for _ in range(20):
         vector = rng.normal(size=3)
-        position, rotation, length = viewer_module.arrow_pose(np.zeros(3), vector)
+        position, rotation, length = drawing.arrow_pose(np.zeros(3), vector)
         np.testing.assert_allclose(rotation.T @ rotation, np.eye(3), atol=1e-12)
         np.testing.assert_allclose(np.linalg.det(rotation), 1.0, atol=1e-12)
         np.testing.assert_allclose(length * rotation[:, 1], vector, atol=1e-12)
-    _, rotation, _ = viewer_module.arrow_pose(np.zeros(3), np.array([0.0, -2.0, 0.0]))
+    _, rotation, _ = drawing.arrow_pose(np.zeros(3), np.array([0.0, -2.0, 0.0]))
     np.testing.assert_allclose(rotation[:, 1], [0.0, -1.0, 0.0], atol=1e-12)
+
+
+# -- module structure ------------------------------------------------------------------------
+
+def imported_modules(module) -> set:
+    """Absolute names of the modules ``module``'s source imports (relative imports resolved)."""
+    tree = ast.parse(Path(module.__file__).read_text(encoding="utf-8"))
+    package = module.__name__.rsplit(".", 1)[0].split(".")
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            stem = ".".join(base + ([node.module] if node.module else []))
+            names.add(stem)
+            names |= {f"{stem}.{alias.name}" for alias in node.names}
+    return names
+
+
+def test_live_and_replay_drawing_share_a_module_without_an_import_circle():
+    from flapwing_pin.viewer import live, replay
+
+    def viewer_modules(module):
+        return {n for n in imported_modules(module) if n.startswith("flapwing_pin.viewer.")}
+
+    assert "flapwing_pin.viewer.viewer" not in viewer_modules(live)
+    assert {"flapwing_pin.viewer.drawing", "flapwing_pin.viewer.live"} <= viewer_modules(
+        viewer_module)
+    assert "flapwing_pin.viewer.drawing" in viewer_modules(live)
+    for module in (drawing, replay):
+        assert not viewer_modules(module) & {"flapwing_pin.viewer.viewer",
+                                             "flapwing_pin.viewer.live"}, module.__name__
+    # What another module uses is public: the live side calls no private viewer method.
+    source = Path(live.__file__).read_text(encoding="utf-8")
+    assert not re.findall(r"viewer\._[a-z]", source)
+    for name in ("FLIGHT_PATH", "GRID_HALF_WIDTH", "TRACE_PERIOD", "automatic_force_scale",
+                 "grid_spacing", "plain_title", "arrow_pose", "triad", "grid_lines",
+                 "trace_line", "arrow_parts", "page_title"):
+        assert name in drawing.__all__, name
+    # Old names stay where other code imports them from.
+    assert viewer_module.page_title is drawing.page_title
+    assert replay.MAX_TRACE_POINTS == drawing.MAX_TRACE_POINTS
 
 
 # -- HTML export -----------------------------------------------------------------------------
@@ -337,7 +382,7 @@ def test_floating_body_moves_with_the_base(viewer):
     assert replay.model.floating and replay.sections == ()
     anim = viewer.animation(replay, frames=11)
     body = next(v for v in replay.scene.visuals if v.link == model.spec.root_link)
-    clip = anim.clips[viewer._vis[f"{viewer_module.ROOT}/robot/{body.name}"].path]
+    clip = anim.clips[viewer._vis[f"{drawing.ROOT}/robot/{body.name}"].path]
     positions = np.array(clip.tracks["position"].values)
     for k in range(t.size):
         rot = np.array([[math.cos(yaw[k]), -math.sin(yaw[k]), 0.0],

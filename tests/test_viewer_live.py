@@ -26,18 +26,17 @@ from test_viewer import (
 )
 
 from flapwing_pin.errors import FlapwingValueError
-from flapwing_pin.sim.experiment import build_simulation, load_experiment
+from flapwing_pin.experiment.build import build_simulation, load_experiment
 from flapwing_pin.sim.result import SimulationResult
-from flapwing_pin.viewer import ResultReplay, Viewer, export_html, export_main, play_main
+from flapwing_pin.viewer import ResultReplay, Viewer, drawing, export_html, export_main, play_main
 from flapwing_pin.viewer import overlay as overlay_module
-from flapwing_pin.viewer import viewer as viewer_module
 from flapwing_pin.viewer.browser import file_url, page_text, screenshot
 from flapwing_pin.viewer.server import LOOPBACK
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 DURATION = 0.5  # [s] simulated
-HUD = f"/meshcat/{viewer_module.ROOT}/{overlay_module.HUD_PATH}"
+HUD = f"/meshcat/{drawing.ROOT}/{overlay_module.HUD_PATH}"
 
 
 class SocketClient:
@@ -108,7 +107,7 @@ def test_a_live_run_streams_frames_at_the_display_rate_with_the_saved_poses(tmp_
     assert viewer.frames_shown == len(frames)
     saved = SimulationResult.load(result.save(tmp_path / "run"))
     wing = next(v for v in scene.visuals if v.link != scene.visuals[0].link)
-    path = f"/meshcat/{viewer_module.ROOT}/robot/{wing.name}"
+    path = f"/meshcat/{drawing.ROOT}/robot/{wing.name}"
     for t, transforms in frames:
         row = int(np.flatnonzero(saved.t == t)[0])  # frames are on logged samples
         expected = scene.visual_poses(saved["q"][row])[wing.name] @ viewer._intrinsic[wing.name]
@@ -237,12 +236,12 @@ def test_lift_and_drag_are_drawn_at_one_scale(e3_dir):
     with Viewer(replay.model) as viewer:
         anim = viewer.animation(replay, frames=9)
         scale = viewer.force_scale
-        clip_path = {(kind, s): viewer._vis[f"{viewer_module.ROOT}/forces/{kind}/{s}"].path
+        clip_path = {(kind, s): viewer._vis[f"{drawing.ROOT}/forces/{kind}/{s}"].path
                      for kind in ("lift", "drag") for s in replay.sections}
     sampled = replay.sample(replay.frame_times(frames=9))
     largest = max(np.linalg.norm(sampled.lift, axis=-1).max(),
                   np.linalg.norm(sampled.drag, axis=-1).max())
-    assert scale == pytest.approx(viewer_module.ARROW_FRACTION * viewer.size / largest)
+    assert scale == pytest.approx(drawing.ARROW_FRACTION * viewer.size / largest)
     for kind, vectors in (("lift", sampled.lift), ("drag", sampled.drag)):
         for i, section in enumerate(replay.sections):
             lengths = np.array(anim.clips[clip_path[kind, section]].tracks["scale"].values)[:, 1]
@@ -271,13 +270,13 @@ def test_the_html_has_a_time_readout_and_an_escaped_legend(e3_page):
 
 def test_arrows_and_triads_are_drawn_over_the_panels(e3_page):
     objects = _objects(e3_page)
-    root = f"/meshcat/{viewer_module.ROOT}"
+    root = f"/meshcat/{drawing.ROOT}"
     arrows = [p for p in objects if p.startswith(f"{root}/forces/")]
     assert arrows
     for path in arrows:
         (material,) = objects[path]["materials"]
         assert material["depthTest"] is False and material["transparent"] is True, path
-        assert objects[path]["object"]["renderOrder"] == viewer_module.ON_TOP
+        assert objects[path]["object"]["renderOrder"] == drawing.ON_TOP
     panels = [m for p, o in objects.items() if p.startswith(f"{root}/robot/")
               for m in o["materials"] if m.get("transparent")]
     assert panels, "the wing panels are translucent: drawn after opaque objects"
@@ -286,7 +285,7 @@ def test_arrows_and_triads_are_drawn_over_the_panels(e3_page):
 def test_world_axes_use_no_arrow_colour(e3_page):
     visible = _properties(e3_page, "visible")
     assert visible["/Axes"] is False  # meshcat's red, green, blue axes
-    axes = _objects(e3_page)[f"/meshcat/{viewer_module.ROOT}/world/axes"]
+    axes = _objects(e3_page)[f"/meshcat/{drawing.ROOT}/world/axes"]
     colors = _floats(axes["geometries"][0]["data"]["attributes"]["color"]["array"])
     rgb = {tuple(np.round(255 * c).astype(int)) for c in colors.reshape(-1, 3)}
     arrow_rgb = {tuple((c >> s) & 255 for s in (16, 8, 0))
@@ -305,7 +304,7 @@ def test_frame_triads_are_drawn_over_the_panels(e3_dir):
     for path in triads:
         (material,) = objects[path]["materials"]
         assert material["depthTest"] is False
-        assert objects[path]["object"]["renderOrder"] == viewer_module.ON_TOP
+        assert objects[path]["object"]["renderOrder"] == drawing.ON_TOP
 
 
 # -- a floating body is followed ---------------------------------------------------------------
@@ -321,15 +320,15 @@ def test_a_floating_replay_follows_the_body_over_a_grid(e8_dir, tmp_path):
     replay = ResultReplay(e8_dir)
     with Viewer(replay.model) as viewer:
         anim = viewer.animation(replay, frames=7)
-        root = viewer._vis[viewer_module.ROOT].path
+        root = viewer._vis[drawing.ROOT].path
         page = viewer.static_html()
     sampled = replay.sample(replay.frame_times(frames=7))
     shift = np.array(anim.clips[root].tracks["position"].values)
     np.testing.assert_allclose(shift, -sampled.q[:, :3], atol=1e-12)
     assert np.ptp(sampled.q[:, :3], axis=0).max() > 0.01, "the body did not move"
     objects = _objects(page)
-    assert f"/meshcat/{viewer_module.ROOT}/world/grid" in objects
-    path = objects[f"/meshcat/{viewer_module.ROOT}/traces/{viewer_module.FLIGHT_PATH}"]
+    assert f"/meshcat/{drawing.ROOT}/world/grid" in objects
+    path = objects[f"/meshcat/{drawing.ROOT}/traces/{drawing.FLIGHT_PATH}"]
     points = _floats(path["geometries"][0]["data"]["attributes"]["position"]["array"])
     np.testing.assert_allclose(points.reshape(-1, 3)[-1], replay.q_log[-1, :3], atol=1e-6)
     exported = export_html(replay, tmp_path / "e8.html").read_text("utf-8")
@@ -343,7 +342,7 @@ def test_play_of_a_floating_result_follows_the_body(e8_dir):
         viewer.wait_for_browser()
         shown = viewer.play(replay, speed=4.0)
     client.thread.join(timeout=10)
-    root = f"/meshcat/{viewer_module.ROOT}"
+    root = f"/meshcat/{drawing.ROOT}"
     shifts = [np.array(m["matrix"]).reshape(4, 4).T[:3, 3] for m in client.messages
               if m["type"] == "set_transform" and m["path"] == root]
     assert len(shifts) >= shown >= 2
@@ -357,8 +356,8 @@ def test_a_fixed_base_replay_does_not_move_the_world(e3_dir):
     replay = ResultReplay(e3_dir)
     with Viewer(replay.model) as viewer:
         anim = viewer.animation(replay, frames=5)
-        assert viewer._vis[viewer_module.ROOT].path not in anim.clips
-        assert f"/meshcat/{viewer_module.ROOT}/world/grid" not in _objects(viewer.static_html())
+        assert viewer._vis[drawing.ROOT].path not in anim.clips
+        assert f"/meshcat/{drawing.ROOT}/world/grid" not in _objects(viewer.static_html())
 
 
 def test_a_live_floating_run_follows_the_body():
@@ -369,7 +368,7 @@ def test_a_live_floating_run_follows_the_body():
         result = sim.run(observer=viewer)
     client.thread.join(timeout=10)
     shifts = [np.array(m["matrix"]).reshape(4, 4).T for m in client.messages
-              if m["type"] == "set_transform" and m["path"] == f"/meshcat/{viewer_module.ROOT}"]
+              if m["type"] == "set_transform" and m["path"] == f"/meshcat/{drawing.ROOT}"]
     assert len(shifts) >= 3
     np.testing.assert_allclose(shifts[-1][:3, 3], -result["q"][-1, :3], atol=1e-12)
 

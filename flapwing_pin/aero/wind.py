@@ -2,6 +2,8 @@
 
 Each model is a callable ``wind(t) -> (3,)`` [m/s] in world axes, usable wherever
 :class:`~flapwing_pin.aero.quasi_steady.Wind` accepts a function of time.
+:func:`wind_from_config` makes one from an experiment's ``aero.wind`` value;
+:func:`wind_from_description` rebuilds one from its ``describe()`` output (a saved result's).
 """
 
 from __future__ import annotations
@@ -211,3 +213,64 @@ def wind_from_config(cfg, default=(0.0, -5.0, 0.0), duration: float = 10.0):
         params.setdefault("duration", duration)
         return DrydenTurbulence(**params)
     raise FlapwingValueError(f"unknown wind kind {kind!r}; expected steady, sine or dryden")
+
+
+def wind_from_description(description):
+    """Rebuild a wind from its ``describe()`` output (e.g. a result's ``plant.aero.wind``).
+
+    Parameters
+    ----------
+    description : dict
+        ``{"kind": "steady", "mean"}`` (:meth:`Wind.describe
+        <flapwing_pin.aero.quasi_steady.Wind.describe>` of a constant wind),
+        :meth:`SineGust.describe` (``"sine"``), :meth:`DrydenTurbulence.describe`
+        (``"dryden"``) or ``{"kind": "function", ...}`` (a wind given as a bare callable).
+
+    Returns
+    -------
+    list, SineGust, DrydenTurbulence or None
+        The steady wind vector [m/s], or a model with the same parameters, hence the same
+        ``wind(t)`` to the last bit (a gust keeps the stored unit direction as it is); None
+        for a ``"function"`` wind, which cannot be rebuilt. A Dryden description holds the
+        scale lengths in use (``length``) and the ``altitude`` they came from, if any: the
+        turbulence is rebuilt from the lengths (``altitude=None``), so its filters and its
+        seeded series are those of the original.
+
+    Raises
+    ------
+    FlapwingValueError
+        A description that is not a table, has an unknown ``kind`` or misses a parameter.
+    """
+    if not isinstance(description, dict):
+        raise FlapwingValueError(f"a wind description is a table with a 'kind', got "
+                                 f"{description!r}")
+    kind = description.get("kind")
+    try:
+        if kind == "steady":
+            return [float(x) for x in as_vector(description["mean"], 3, "steady wind mean")]
+        if kind == "sine":
+            gust = SineGust(mean=tuple(description["mean"]),
+                            amplitude=float(description["amplitude"]),
+                            frequency=float(description["frequency"]),
+                            direction=tuple(description["direction"]),
+                            phase=float(description["phase"]))
+            # The stored direction is the original's unit vector; normalising it again could
+            # move it by a rounding error.
+            object.__setattr__(gust, "_dir", as_vector(description["direction"], 3,
+                                                       "gust direction"))
+            return gust
+        if kind == "dryden":
+            return DrydenTurbulence(mean=tuple(description["mean"]),
+                                    sigma=tuple(description["sigma"]),
+                                    length=tuple(description["length"]), altitude=None,
+                                    duration=float(description["duration"]),
+                                    dt=float(description["dt"]), seed=int(description["seed"]))
+    except FlapwingValueError:
+        raise
+    except (KeyError, TypeError, ValueError) as err:
+        raise FlapwingValueError(f"wind description {description!r} misses or mistypes a "
+                                 f"parameter: {err!r}") from err
+    if kind == "function":
+        return None
+    raise FlapwingValueError(f"unknown wind kind {kind!r} in {description!r}; expected steady, "
+                             "sine, dryden or function")

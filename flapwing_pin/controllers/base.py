@@ -67,6 +67,11 @@ class Controller(ABC):
     adaptive = False
     #: Whether the law handles a floating base (unactuated base coordinates).
     floating_base = False
+    #: The law's aerodynamic model (:class:`~flapwing_pin.aero.QuasiSteadyAero`), or ``None``
+    #: for a law that knows none.
+    aero = None
+    #: The coefficients the law cancels as known (computed torque), or ``None``.
+    coefficients = None
 
     def __init__(self, model: RobotModel):
         if not isinstance(model, RobotModel):
@@ -108,9 +113,8 @@ class Controller(ABC):
     def terms(self, t: float, q: np.ndarray, v: np.ndarray) -> ModelTerms:
         """The law's model terms at ``(q, q̇)`` (``M``, ``h`` and its aero section state)."""
         mass, bias = self.model.dynamics_terms(q, v)
-        aero = getattr(self, "aero", None)
-        return ModelTerms(mass, bias,
-                          None if aero is None else aero.kinematics(q, v, t, check=False))
+        return ModelTerms(mass, bias, None if self.aero is None
+                          else self.aero.kinematics(q, v, t, check=False))
 
     def compute(self, t: float, q, v, ref: Reference, omega_hat=None,
                 omega_true=None) -> ControlOutput:

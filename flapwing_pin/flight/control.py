@@ -22,7 +22,7 @@ tracking error leaves no steady offset)::
 ``N``.
 
 What the loop holds (``speed_reference``): ``"ground"`` regulates all 23 coordinates (22
-without a tail: an unused elevator's previous value is left out), so the
+without a tail: a left-out elevator's previous value too), so the
 bird keeps the orbit's ground track. ``"air"`` holds the airspeed. It measures the local
 wind's change from its mean, ``g`` (world axes; ideal air data), and the design knows how a
 gust moves the body: in the frame moving with a constant ``g`` the wind is the orbit's
@@ -35,7 +35,7 @@ into the position (``τ = T/N``). The gust is modelled as decaying by ``exp(−U
 interval on each axis (the Dryden correlation times, ``L`` the design's scale lengths), so
 ``g`` joins the state ``z`` as an uncontrolled, stable part, and the cost weighs the forward
 speed *through the air*, ``δu − (R(x_i)ᵀ g)_x``, instead of over the ground. The position along
-the path and its sum are left out of the design (:data:`FREE_IN_AIR`): nothing depends on
+the path and its sum are left out of the design (:data:`LEFT_OUT_IN_AIR`): nothing depends on
 that position in a uniform wind, so (F5) without them is exact. The bird then holds its
 airspeed and drifts with the gusts along its path, as a bird does; the gust terms also act
 on altitude and attitude before the gust has moved them (feedforward from the air data).
@@ -56,6 +56,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from ..errors import FlapwingValueError
+from ..sim.supervisor import Supervisor
 from . import defaults
 from .orbit import Orbit, local, retract, rotation
 from .stroke import ELEVATOR, PARAMETER_NAMES, StrokeParameters, StrokeTrajectory
@@ -72,15 +73,18 @@ GUST = tuple(range(N_AUGMENTED, N_AUGMENTED + N_GUST))
 SPEED_REFERENCES = defaults.SPEED_REFERENCES
 #: Augmented coordinates left out of the design when holding the airspeed: the position along
 #: the path and its sum (neutral by symmetry; eq. F5 without them is exact).
-FREE_IN_AIR = (0, N_STATE + N_INPUT + INTEGRATED.index(0))
+LEFT_OUT_IN_AIR = (0, N_STATE + N_INPUT + INTEGRATED.index(0))
 
 
-def free_coordinates(speed_reference: str) -> tuple[int, ...]:
-    """The augmented coordinates a ``speed_reference`` leaves out of the design."""
+def speed_left_out(speed_reference: str) -> tuple[int, ...]:
+    """The augmented coordinates a ``speed_reference`` leaves out of the design.
+
+    None for ``"ground"``; for ``"air"`` the position along the path and its sum.
+    """
     if speed_reference not in SPEED_REFERENCES:
         raise FlapwingValueError(f"speed_reference must be one of {SPEED_REFERENCES}, got "
                                  f"{speed_reference!r}")
-    return FREE_IN_AIR if speed_reference == "air" else ()
+    return LEFT_OUT_IN_AIR if speed_reference == "air" else ()
 
 
 def airframe(x: np.ndarray) -> np.ndarray:
@@ -195,15 +199,15 @@ class StrokeMap:
         return self.A.shape[0]
 
     @property
-    def unused(self) -> tuple[int, ...]:
-        """The stroke parameters that move nothing (the elevator of a model without a tail)."""
+    def left_out_inputs(self) -> tuple[int, ...]:
+        """The stroke parameters left out: they move nothing (a tailless model's elevator)."""
         return tuple(j for j in range(N_INPUT)
                      if not (np.any(self.B_old[..., j]) or np.any(self.B_new[..., j])))
 
     @property
-    def unused_coordinates(self) -> tuple[int, ...]:
-        """Augmented coordinates of the unused parameters' previous values (left out)."""
-        return tuple(N_STATE + j for j in self.unused)
+    def left_out_coordinates(self) -> tuple[int, ...]:
+        """Augmented coordinates of the left-out parameters' previous values."""
+        return tuple(N_STATE + j for j in self.left_out_inputs)
 
     @property
     def monodromy(self) -> np.ndarray:
@@ -366,18 +370,19 @@ def _weights(state_weights, input_weight, integral_weights) -> tuple[np.ndarray,
     return q, input_weight * np.eye(N_INPUT)
 
 
-def _kept(size: int, free) -> np.ndarray:
-    """Indices of ``size`` augmented coordinates, without the ``free`` ones."""
-    free = sorted(set(int(i) for i in free))
-    if any(not 0 <= i < size for i in free):
-        raise FlapwingValueError(f"free coordinates must lie in 0..{size - 1}, got {free}")
-    return np.array([i for i in range(size) if i not in free], dtype=int)
+def _not_left_out(size: int, left_out) -> np.ndarray:
+    """Indices of ``size`` augmented coordinates, without the ``left_out`` ones."""
+    left_out = sorted(set(int(i) for i in left_out))
+    if any(not 0 <= i < size for i in left_out):
+        raise FlapwingValueError(f"left-out coordinates must lie in 0..{size - 1}, got "
+                                 f"{left_out}")
+    return np.array([i for i in range(size) if i not in left_out], dtype=int)
 
 
 def lqr_gain(az, bz, state_weights=DEFAULT_STATE_WEIGHTS,
              input_weight: float = DEFAULT_INPUT_WEIGHT,
              integral_weights=DEFAULT_INTEGRAL_WEIGHTS, tol: float = 1e-11,
-             max_strokes: int = 20000, free=(), cost=None) -> np.ndarray:
+             max_strokes: int = 20000, left_out=(), cost=None) -> np.ndarray:
     """``K_i`` (N, 9, 23) of the periodic discrete LQR of (F5), stacked over the phases.
 
     ``Q = diag(state_weights, input_weight · 1, integral_weights)``, ``R = input_weight · I``
@@ -386,7 +391,7 @@ def lqr_gain(az, bz, state_weights=DEFAULT_STATE_WEIGHTS,
     ``K_i = (R + B_iᵀ P_{i+1} B_i)⁻¹ B_iᵀ P_{i+1} A_i``, swept backwards over the phases from
     ``P = Q`` until a sweep changes ``P_0`` by less than ``tol`` (relative).
 
-    ``free``: augmented coordinates left out of the design (:func:`free_coordinates`); the
+    ``left_out``: augmented coordinates left out of the design (:func:`left_out`); the
     system without them is solved and their gain columns are zero. Only coordinates nothing
     else depends on (the position along the path) may be left out.
 
@@ -405,9 +410,9 @@ def lqr_gain(az, bz, state_weights=DEFAULT_STATE_WEIGHTS,
             raise FlapwingValueError(f"cost maps must be {(az.shape[0], q.shape[0], az.shape[1])}"
                                      f", got {cost.shape}")
         qs = np.einsum("kai,ab,kbj->kij", cost, q, cost)
-    keep = _kept(az.shape[1], free)
+    keep = _not_left_out(az.shape[1], left_out)
     gains = np.zeros((az.shape[0], N_INPUT, az.shape[1]))
-    gains[:, :, keep] = _riccati(*reduced(az, bz, free), qs[:, keep][:, :, keep], r, tol,
+    gains[:, :, keep] = _riccati(*reduced(az, bz, left_out), qs[:, keep][:, :, keep], r, tol,
                                  max_strokes)
     return gains
 
@@ -442,45 +447,45 @@ def design(stroke_map: StrokeMap, gust_decay=None, state_weights=DEFAULT_STATE_W
     Without ``gust_decay`` it holds the ground track: the LQR of (F5) and its multipliers.
     With it (3,), it holds the airspeed: (F5) with the gust of (F7), the air cost, the position
     along the path left out; gains (N, 9, 26) and the body's multipliers. Parameters that
-    move nothing (:attr:`StrokeMap.unused`: the elevator without a tail) get zero gain, and
+    move nothing (:attr:`StrokeMap.left_out_inputs`: the elevator without a tail) get zero gain, and
     their previous values are left out of the design and of the multipliers.
     """
     if gust_decay is None:
         az, bz = stroke_map.augmented()
-        free = left_out(stroke_map, "ground")
-        gains = lqr_gain(az, bz, state_weights, input_weight, free=free)
-        return gains, closed_loop_multipliers(az, bz, gains, free)
+        out = left_out(stroke_map, "ground")
+        gains = lqr_gain(az, bz, state_weights, input_weight, left_out=out)
+        return gains, closed_loop_multipliers(az, bz, gains, out)
     az, bz = stroke_map.augmented(gust_decay)
-    free = left_out(stroke_map, "air")
-    gains = lqr_gain(az, bz, state_weights, input_weight, free=free,
+    out = left_out(stroke_map, "air")
+    gains = lqr_gain(az, bz, state_weights, input_weight, left_out=out,
                      cost=stroke_map.air_cost())
-    return gains, closed_loop_multipliers(az, bz, gains, free + GUST)
+    return gains, closed_loop_multipliers(az, bz, gains, out + GUST)
 
 
 def left_out(stroke_map: StrokeMap, speed_reference: str) -> tuple[int, ...]:
     """The augmented coordinates the design leaves out.
 
-    The speed reference's free ones (:func:`free_coordinates`) and the unused parameters'
-    previous values (:attr:`StrokeMap.unused_coordinates`).
+    The speed reference's (:func:`speed_left_out`) and the left-out parameters'
+    previous values (:attr:`StrokeMap.left_out_coordinates`).
     """
-    return free_coordinates(speed_reference) + stroke_map.unused_coordinates
+    return speed_left_out(speed_reference) + stroke_map.left_out_coordinates
 
 
-def reduced(az: np.ndarray, bz: np.ndarray, free=()) -> tuple[np.ndarray, np.ndarray]:
-    """``(A_z, B_z)`` stacked over the phases without the ``free`` coordinates."""
-    keep = _kept(az.shape[1], free)
+def reduced(az: np.ndarray, bz: np.ndarray, left_out=()) -> tuple[np.ndarray, np.ndarray]:
+    """``(A_z, B_z)`` stacked over the phases without the ``left_out`` coordinates."""
+    keep = _not_left_out(az.shape[1], left_out)
     return az[:, keep][:, :, keep], bz[:, keep]
 
 
 def closed_loop_multipliers(az: np.ndarray, bz: np.ndarray, gains: np.ndarray,
-                            free=()) -> np.ndarray:
+                            left_out=()) -> np.ndarray:
     """Eigenvalues of ``Π_i (A_z,i − B_z,i K_i)`` over one stroke (F6), largest first.
 
-    ``free``: coordinates left out here: those left out of the design (:func:`lqr_gain`; the
-    position's and its sum's multipliers are 1 by construction, an unused parameter's previous
+    ``left_out``: coordinates left out here: those left out of the design (:func:`lqr_gain`; the
+    position's and its sum's multipliers are 1 by construction, a left-out parameter's previous
     value's 0) and the gust's (uncontrolled; theirs are its decays).
     """
-    keep = _kept(az.shape[1], free)
+    keep = _not_left_out(az.shape[1], left_out)
     phi = np.eye(keep.size)
     for a, b, k in zip(az, bz, gains, strict=True):
         phi = (a[np.ix_(keep, keep)] - b[keep] @ k[:, keep]) @ phi
@@ -488,7 +493,7 @@ def closed_loop_multipliers(az: np.ndarray, bz: np.ndarray, gains: np.ndarray,
     return lam[np.argsort(-np.abs(lam))]
 
 
-class StrokeController:
+class StrokeController(Supervisor):
     """The outer loop: at each update, ``p_j = p* − K_i z_j`` (clipped, eq. F5).
 
     Plugs into :class:`~flapwing_pin.sim.Simulation` as its ``supervisor``: the loop calls it
@@ -497,6 +502,8 @@ class StrokeController:
     the stroke law (whose ``updates`` must equal the gain's phases). ``history`` keeps
     ``(interval, time, u)`` of every decision.
     """
+
+    acts_at_updates = True
 
     def __init__(self, orbit: Orbit, gain: np.ndarray, trajectory: StrokeTrajectory, dt: float,
                  reference, limits=None, air_data=None):

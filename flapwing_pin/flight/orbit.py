@@ -27,6 +27,7 @@ import pinocchio as pin
 from scipy.optimize import least_squares
 
 from ..errors import FlapwingValueError
+from ..sim.integrators import get_integrator
 from .stroke import PARAMETER_NAMES, StrokeParameters, StrokeTrajectory
 
 #: Names of the 12 chart coordinates.
@@ -96,18 +97,19 @@ class BodyDynamics:
         return dx
 
     def flow(self, x: np.ndarray, t0: float, duration: float, law, steps: int) -> np.ndarray:
-        """``x(t0 + duration)`` from ``x(t0)``: classical RK4 with ``steps`` steps."""
+        """``x(t0 + duration)`` from ``x(t0)``: classical RK4 with ``steps`` steps.
+
+        The scheme is :mod:`flapwing_pin.sim.integrators`'s ``rk4``; the quaternion is
+        normalised after every step.
+        """
         h = duration / steps
+        body = _BodyAlongStroke(self, law)
+        stepper = get_integrator("rk4").stepper(body, h)
         x = np.array(x, dtype=float)
-        t = t0
-        for _ in range(steps):
-            k1 = self.rate(t, x, law)
-            k2 = self.rate(t + h / 2, x + h / 2 * k1, law)
-            k3 = self.rate(t + h / 2, x + h / 2 * k2, law)
-            k4 = self.rate(t + h, x + h * k3, law)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        for i in range(steps):
+            t = t0 + i * h
+            x = stepper.step(t, x, body.f(t, x))
             x[3:7] /= np.linalg.norm(x[3:7])
-            t += h
         return x
 
     def law(self, frequency: float, parameters: StrokeParameters) -> StrokeTrajectory:
@@ -115,15 +117,28 @@ class BodyDynamics:
         return StrokeTrajectory(self.model, frequency, parameters)
 
 
+class _BodyAlongStroke:
+    """The body's state ``x = (position, quaternion, twist)`` as an integrators.System."""
+
+    q_slice, v_slice = slice(0, 7), slice(7, 13)
+
+    def __init__(self, dynamics: BodyDynamics, law):
+        self.dynamics, self.law = dynamics, law
+
+    def f(self, t: float, x: np.ndarray) -> np.ndarray:
+        """``dx/dt`` of eq. F2."""
+        return self.dynamics.rate(t, x, self.law)
+
+
 class CompiledBodyDynamics(BodyDynamics):
-    """:class:`BodyDynamics` in the compiled kernel (:mod:`._kernel`); the same equations.
+    """:class:`BodyDynamics` compiled (:mod:`flapwing_pin.kernel.body`): the same equations.
 
     The NumPy class stays the reference the tests compare this one against (to 1e-12).
     """
 
     def __init__(self, model, aero, coefficients):
         super().__init__(model, aero, coefficients)
-        from ..sim.compiled.tables import air_record, model_record, truth_record
+        from ..kernel.tables import air_record, model_record, truth_record
 
         self._model = model_record(model, aero)
         self._truth = truth_record(coefficients, aero.n_sections)
@@ -136,13 +151,11 @@ class CompiledBodyDynamics(BodyDynamics):
     @staticmethod
     def _law(law: StrokeTrajectory, k: int):
         """The kernel's stroke law for update interval ``k``: window, home pose, joint indices."""
-        from ..sim.compiled.stroke import stroke_law, stroke_tables
-
-        return (stroke_law(law, k), *stroke_tables(law))
+        return (law.window(k), *law.joint_table())
 
     def rate(self, t, x, law):
         """``dx/dt`` (13,), compiled."""
-        from . import _kernel
+        from ..kernel import body as _kernel
 
         dx = np.empty(13)
         k = law.update_index(t)
@@ -154,7 +167,7 @@ class CompiledBodyDynamics(BodyDynamics):
 
     def flow(self, x, t0, duration, law, steps):
         """``x(t0 + duration)``: RK4 with ``steps`` steps, compiled, update interval by interval."""
-        from . import _kernel
+        from ..kernel import body as _kernel
 
         h = duration / steps
         x = np.array(x, dtype=float)

@@ -38,11 +38,11 @@ import numpy as np
 from .._validate import as_vector
 from ..controllers.base import Reference
 from ..errors import FlapwingValueError
+from ..kernel.protocol import LAW_SIZE, STROKE_PARAMETERS, TRAJ_STROKE, TrajectoryTable
 from ..sim.trajectory import Trajectory
 
 #: The stroke parameters, in the order of :meth:`StrokeParameters.vector`.
-PARAMETER_NAMES = ("amplitude", "bias", "sweep", "twist", "sweep_diff", "twist_diff",
-                   "pronation", "pronation_diff", "elevator")
+PARAMETER_NAMES = STROKE_PARAMETERS
 #: The joints a stroke moves, in Icarus's joint order.
 STROKE_JOINTS = ("theta1", "theta3", "theta4", "theta5", "theta6")
 #: The tail's joint of the tailed variant; the elevator parameter moves it when present.
@@ -225,6 +225,31 @@ class StrokeTrajectory(Trajectory):
             v[self._elevator] = dp[ELEVATOR]
             a[self._elevator] = ddp[ELEVATOR]
         return Reference(q, v, a)
+
+    def window(self, j: int) -> np.ndarray:
+        """The compiled law's window of update interval ``j``: ``(f, N f, j, P0, P1, P2)``.
+
+        ``P0, P1, P2`` are the parameters of intervals ``j − 2, j − 1, j``: enough to evaluate
+        every time of intervals ``j − 1`` and ``j`` (:mod:`flapwing_pin.kernel.stroke`).
+        """
+        window = np.concatenate([[self.frequency, self.update_frequency, float(j)],
+                                 self.parameters(j - 2), self.parameters(j - 1),
+                                 self.parameters(j)])
+        assert window.size == LAW_SIZE
+        return window
+
+    def joint_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(home, idx)`` as the compiled law reads them (the indices as floats)."""
+        return (np.ascontiguousarray(self._home, dtype=float),
+                np.array(list(self._idx) + [self._elevator], dtype=float))
+
+    def kernel_table(self) -> TrajectoryTable:
+        """The law as the compiled loop follows it (:mod:`flapwing_pin.kernel.protocol`)."""
+        if not self._own_call(StrokeTrajectory):
+            return None
+        return TrajectoryTable(TRAJ_STROKE, np.zeros((3, self.n)),
+                               stroke=np.concatenate([self.window(0), *self.joint_table()]),
+                               window=self.window, update_period=self.update_period)
 
     def settings(self):
         """The law, its frequency and the starting parameters."""

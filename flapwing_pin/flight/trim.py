@@ -29,11 +29,11 @@ from .control import (
     StrokeMap,
     controllability,
     design,
-    free_coordinates,
     gust_decay,
     left_out,
     linearise,
     reduced,
+    speed_left_out,
 )
 from .orbit import (
     LATERAL,
@@ -188,17 +188,17 @@ class TrimAnalysis:
                            "speed_reference": self.speed_reference,
                            "gust_lengths_m": (None if self.gust_lengths is None
                                               else list(self.gust_lengths)),
-                           "free_coordinates": sorted(left_out(self.stroke_map,
+                           "left_out_coordinates": sorted(left_out(self.stroke_map,
                                                                 self.speed_reference)),
                            "inputs": list(PARAMETER_NAMES),
-                           "unused_inputs": [PARAMETER_NAMES[j]
-                                             for j in self.stroke_map.unused],
+                           "left_out_inputs": [PARAMETER_NAMES[j]
+                                             for j in self.stroke_map.left_out_inputs],
                            "gain": self.gain.tolist(),
                            "gain_layout": f"one {N_INPUT} x {self.gain.shape[2]} matrix (stroke "
                                           "parameters (inputs) x augmented state: chart "
                                           "deviation, previous parameters, sums"
                                           + (", gust" if self.gain.shape[2] > N_AUGMENTED
-                                             else "") + ") per update phase; unused "
+                                             else "") + ") per update phase; left-out "
                                           "parameters get zero rows"},
             "timings_s": self.timings,
         }
@@ -241,11 +241,8 @@ def analyse(model: RobotModel | None = None, *, airspeed: float = DEFAULT_AIRSPE
         raise FlapwingValueError(f"airspeed must be > 0 m/s, got {airspeed}")
     if not (math.isfinite(frequency) and frequency > 0):
         raise FlapwingValueError(f"stroke frequency must be > 0 Hz, got {frequency}")
-    if (isinstance(updates, bool) or not isinstance(updates, (int, np.integer)) or updates < 1
-            or steps_per_period % updates):
-        raise FlapwingValueError(f"updates per stroke must be a divisor of steps_per_period "
-                                 f"({steps_per_period}), got {updates!r}")
-    free_coordinates(speed_reference)  # refused before any work if unknown
+    defaults.check_updates(updates, steps_per_period)
+    speed_left_out(speed_reference)  # refused before any work if unknown
     if speed_reference == "ground":
         gust_lengths = None
     elif gust_lengths is None:
@@ -290,7 +287,7 @@ def analyse(model: RobotModel | None = None, *, airspeed: float = DEFAULT_AIRSPE
     timings["total"] = time.perf_counter() - start
     return TrimAnalysis(airspeed, orbit, pitch, averaged, stroke_map, gain,
                         np.linalg.eigvals(stroke_map.monodromy),
-                        closed, controllability(*reduced(az, bz, stroke_map.unused_coordinates)),
+                        closed, controllability(*reduced(az, bz, stroke_map.left_out_coordinates)),
                         means, timings, defects,
                         speed_reference, None if gust_lengths is None else tuple(gust_lengths),
                         model.name)

@@ -1,12 +1,15 @@
-"""Fixed-step simulation of the closed loop: plant, controller, trajectory, results."""
+"""Fixed-step simulation of the closed loop: plant, controller, trajectory, results.
 
-from .config import ExperimentConfig
-from .experiment import build_simulation, load_experiment
+Building a simulation from an experiment file is the composition root's job
+(:mod:`flapwing_pin.experiment`); this package knows nothing of experiments or of flight.
+"""
+
 from .integrators import INTEGRATORS, ExplicitRungeKutta, RosenbrockW, get_integrator
 from .live import Frame, Observer
 from .plant import Plant, PlantStep
 from .result import SimulationResult
 from .simulator import Simulation, SimulationSettings
+from .supervisor import Supervisor
 from .trajectory import (
     ConstantTrajectory,
     FunctionTrajectory,
@@ -19,7 +22,6 @@ from .trajectory import (
 __all__ = [
     "INTEGRATORS",
     "ConstantTrajectory",
-    "ExperimentConfig",
     "ExplicitRungeKutta",
     "Frame",
     "FunctionTrajectory",
@@ -32,9 +34,8 @@ __all__ = [
     "SimulationSettings",
     "SinusoidTrajectory",
     "SplineTrajectory",
+    "Supervisor",
     "Trajectory",
-    "build_simulation",
     "get_integrator",
-    "load_experiment",
     "thesis_flapping",
 ]

@@ -1,4 +1,8 @@
-"""Metrics of a simulation result, as written to ``metrics.json`` (docs/simulation.md)."""
+"""Metrics of a simulation result, as written to ``metrics.json`` (docs/simulation.md).
+
+The functions take a :class:`~.result.SimulationResult` (and its refined start, when there is
+one); this module does not import it, since the result's own ``metrics()`` calls them.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .result import SimulationResult
 from .store import atomic_write_text
 
 SETTLING_FRACTION = 0.05  # settling band: 5 % of the initial error (positions, velocities)
@@ -48,7 +51,7 @@ def _settling(t, q_err, v_err) -> dict:
     return {"both": None if any(never) else both, "position": pos, "velocity": vel}
 
 
-def _torque_rows(result: SimulationResult, start: SimulationResult | None):
+def _torque_rows(result, start):
     """``(t, |τ| per row, time of each, how it was sampled)`` of a run.
 
     A row holds the largest |τ| of every step since the previous row when the run kept them
@@ -86,8 +89,7 @@ def _peaks(t, value, when, mask) -> tuple[list, list] | tuple[None, None]:
     return sub[where, cols].tolist(), times[where, cols].tolist()
 
 
-def compute_metrics(result: SimulationResult, layout=None,
-                    start: SimulationResult | None = None) -> dict:
+def compute_metrics(result, layout=None, start=None) -> dict:
     """The issue's metrics from a result.
 
     Parameters

@@ -20,7 +20,6 @@ from ..errors import FlapwingValueError, ModelFileError
 from .store import (
     ResultFolder,
     atomic_write_text,
-    check_writable_folder,
     json_text,
     verify,
 )
@@ -96,15 +95,6 @@ class SimulationResult:
         from .metrics import compute_metrics
 
         return compute_metrics(self, self.layout(), start=start)
-
-    def plot(self, folder, formats=("png",)) -> list:
-        """Write the run's figures into ``folder`` (``formats``: png, svg); returns the paths."""
-        from ..plots import plot_result
-
-        folder = check_writable_folder(folder)
-        folder.mkdir(parents=True, exist_ok=True)
-        return plot_result(self, folder, section_names=self.config.get("section_names") or None,
-                           layout=self.layout(), formats=formats)
 
     def to_csv(self, path) -> Path:
         """Write the time series to a CSV file, whole or not at all; returns its path.

@@ -20,12 +20,13 @@ import numpy as np
 
 from .._validate import as_vector, check_choice
 from ..controllers.base import Controller
-from ..errors import FlapwingValueError
+from ..errors import FlapwingTypeError, FlapwingValueError
 from .integrators import get_integrator
 from .live import DEFAULT_FRAME_RATE, FrameFeed
 from .peaks import StepPeaks
 from .plant import Plant
 from .result import SimulationResult, run_info
+from .supervisor import Supervisor
 from .trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -39,6 +40,9 @@ def _describe(err: BaseException) -> str:
 
 
 BACKENDS = ("compiled", "numpy")
+# Above these the log (and measurement noise) would not fit in memory.
+MAX_LOG_SAMPLES = 5_000_000
+MAX_STEPS = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -65,12 +69,24 @@ class SimulationSettings:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise FlapwingValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if self.dt > self.duration:
+            raise FlapwingValueError(f"dt = {self.dt} s is longer than duration = "
+                                     f"{self.duration} s")
+        if self.log_dt > self.duration:
+            raise FlapwingValueError(f"log_dt = {self.log_dt} s is longer than duration = "
+                                     f"{self.duration} s: the run would log one sample")
         if self.control_dt is not None and not (
             math.isfinite(self.control_dt) and self.control_dt >= self.dt
         ):
-            raise FlapwingValueError(
-                f"control_dt must be >= dt = {self.dt} s, got {self.control_dt!r}"
-            )
+            raise FlapwingValueError(f"control_dt = {self.control_dt!r} s is shorter than dt = "
+                                     f"{self.dt} s")
+        steps = self.duration / self.dt
+        if steps > MAX_STEPS:
+            raise FlapwingValueError(f"duration / dt = {steps:.3g} steps exceeds {MAX_STEPS:.0e}")
+        samples = steps / max(1, round(self.log_dt / self.dt))
+        if samples > MAX_LOG_SAMPLES:
+            raise FlapwingValueError(f"duration / log_dt = {samples:.3g} logged samples exceeds "
+                                     f"{MAX_LOG_SAMPLES:.0e}: raise log_dt")
         get_integrator(self.integrator)
         check_choice(self.backend, BACKENDS, "simulation backend")
 
@@ -114,11 +130,26 @@ class Simulation:
         Measurement noise ``(q_std [rad], v_std [rad/s], seed)`` on the joint positions and
         velocities the controller sees: Gaussian, drawn once per integration step (held over
         the step's stages), from the seed.
+    supervisor
+        An outer loop (:class:`~.supervisor.Supervisor`) called before every step; the flight
+        controller of :mod:`flapwing_pin.flight` sets the stroke law's next update interval.
+        The compiled path runs one that acts only at the stroke law's updates; others need the
+        NumPy path.
+    flight
+        What a flight run is measured against (the trim orbit's stroke means; a dict), kept in
+        the result's configuration.
+    experiment
+        The experiment configuration this loop was built from (a dict; provenance only).
+    area_override
+        ``{"prototype": [...], "used": [...]}`` section areas [m²] when the experiment replaced
+        the prototype's (provenance only).
     """
 
     def __init__(self, plant: Plant, controller: Controller, trajectory: Trajectory,
                  settings: SimulationSettings | None = None, q0=None, v0=None, omega0=None,
-                 omega_true=None, noise=None):
+                 omega_true=None, noise=None, supervisor: Supervisor | None = None,
+                 flight: dict | None = None, experiment: dict | None = None,
+                 area_override: dict | None = None):
         self.plant = plant
         self.controller = controller
         self.trajectory = trajectory
@@ -151,19 +182,18 @@ class Simulation:
         self.q_slice = slice(0, model.nq)
         self.v_slice = slice(model.nq, model.nq + model.nv)
         # The law gets the plant's terms when it has the plant's model and aerodynamic model.
-        law_aero = getattr(controller, "aero", None)
-        self.shares_terms = controller.model is model and law_aero in (None, plant.aero)
+        self.shares_terms = (controller.model is model
+                             and controller.aero in (None, plant.aero))
         self._held = None
         self._peaks = None  # StepPeaks of the run in progress
         self._step = 0
-        self.experiment = None  # the experiment configuration this loop was built from
-        self.area_override = None  # {"prototype": [...], "used": [...]} section areas [m²]
-        # An outer loop called as supervisor(t, q, v) before every step (the flight controller
-        # of flapwing_pin.flight sets the stroke law's next update interval). The compiled path
-        # runs only that controller, calling it at the update times; other callables need the
-        # NumPy path.
-        self.supervisor = None
-        self.flight = None  # the trim orbit's stroke means a flight run is measured against
+        self.experiment = experiment
+        self.area_override = area_override
+        if supervisor is not None and not isinstance(supervisor, Supervisor):
+            raise FlapwingTypeError(f"supervisor must be a flapwing_pin.sim.Supervisor, got "
+                                    f"{type(supervisor).__name__}")
+        self.supervisor = supervisor
+        self.flight = flight
         self.noise = None
         if noise is not None:
             q_std, v_std, seed = noise
@@ -268,7 +298,7 @@ class Simulation:
         return {k: np.full((rows,) + shape, np.nan) for k, shape in cols.items()}
 
     def _layout_matches(self):
-        aero = getattr(self.controller, "aero", None)
+        aero = self.controller.aero
         return (aero is not None and self.plant.aero is not None
                 and aero.layout.section_names == self.plant.aero.layout.section_names)
 
@@ -341,7 +371,8 @@ class Simulation:
     def _run_backend(self, progress, feed) -> SimulationResult:
         backend = {"name": "numpy", "fallback": None}
         if self.settings.backend == "compiled":
-            from .compiled import CompiledLoop, Unsupported
+            from ..kernel.tables import Unsupported
+            from .compiled import CompiledLoop
 
             try:
                 loop = CompiledLoop(self)

@@ -11,6 +11,7 @@ from scipy.interpolate import CubicSpline
 from .._validate import as_vector
 from ..controllers.base import Reference
 from ..errors import FlapwingValueError
+from ..kernel.protocol import TrajectoryTable
 
 
 class Trajectory(ABC):
@@ -25,6 +26,17 @@ class Trajectory(ABC):
     def settings(self) -> dict:
         """JSON-serialisable description."""
         return {"kind": self.__class__.__name__}
+
+    def kernel_table(self) -> TrajectoryTable | None:
+        """The trajectory as the compiled loop follows it; ``None``: Python code only.
+
+        A subclass that changes :meth:`__call__` is Python code again: the tables below are
+        offered only by the classes that define them, not by their subclasses.
+        """
+        return None
+
+    def _own_call(self, cls) -> bool:
+        return type(self).__call__ is cls.__call__
 
 
 class SinusoidTrajectory(Trajectory):
@@ -56,6 +68,12 @@ class SinusoidTrajectory(Trajectory):
             v=self.amplitudes * self.omega * c,
             a=-self.amplitudes * self.omega**2 * s,
         )
+
+    def kernel_table(self):
+        """The sinusoid's rows."""
+        if not self._own_call(SinusoidTrajectory):
+            return None
+        return TrajectoryTable.sinusoid(self.offsets, self.amplitudes, self.phases, self.omega)
 
     def settings(self):
         """Parameters."""
@@ -152,6 +170,13 @@ class ConstantTrajectory(Trajectory):
         """The held pose."""
         zero = np.zeros(self.n)
         return Reference(q=self.q, v=zero, a=zero)
+
+    def kernel_table(self):
+        """A sinusoid of zero amplitude."""
+        if not self._own_call(ConstantTrajectory):
+            return None
+        zero = np.zeros(self.n)
+        return TrajectoryTable.sinusoid(self.q, zero, zero, 0.0)
 
     def settings(self):
         """Pose."""

@@ -41,6 +41,5 @@ def refine_start(sim: Simulation, window: float = START_WINDOW_S,
                                  "its noise is drawn once per step")
     settings = dataclasses.replace(s, duration=min(window, s.duration), dt=dt, log_dt=dt)
     fine = Simulation(sim.plant, sim.controller, sim.trajectory, settings, q0=sim.q0, v0=sim.v0,
-                      omega0=sim.omega0, omega_true=sim.omega_true)
-    fine.experiment = sim.experiment
+                      omega0=sim.omega0, omega_true=sim.omega_true, experiment=sim.experiment)
     return fine.run()

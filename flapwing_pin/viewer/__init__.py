@@ -6,7 +6,10 @@
   ``flapwing view``, ``play``, ``export-html`` and ``run --live`` commands.
 
 A :class:`Viewer` is also an observer of a running simulation:
-``sim.run(observer=viewer, speed=1.0)`` streams the loop to it while it runs.
+``sim.run(observer=viewer, speed=1.0)`` streams the loop to it while it runs (:mod:`.live`).
+What it draws, live or replayed, comes from :mod:`.drawing` (the scene layout, arrows, grid,
+traces, titles); a replay's model and aerodynamics are rebuilt from what the result stored
+(:class:`ResultReplay`).
 """
 
 from .commands import export_main, live_viewer, play_main, view_main

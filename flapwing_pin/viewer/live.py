@@ -7,6 +7,10 @@ area > 0 (directions from the plant's own aerodynamic model, as in a replay), th
 traces (and a floating body's flight path and a grid that stays around it, one scene size below
 the lowest point it has reached), and the legend with the simulated time.
 
+It draws through the viewer's public drawing methods (``load``, ``draw_arrows``, ``draw_grid``,
+``place_grid``, ``draw_trace``, ``draw_frame``), with the constants and helpers of
+:mod:`.drawing`; this module does not import :mod:`.viewer` (which imports it).
+
 With no ``force_scale`` given, the arrows' one scale [m/N] is set by the first non-zero force
 (its longest arrow 0.4 × the scene size) and shrinks when a force exceeds 1.5 times the one it
 was set by; the legend always shows the scale in use.
@@ -18,41 +22,51 @@ import time
 
 import numpy as np
 
-from .replay import MAX_TRACE_POINTS, section_vectors
-from .scene import RobotScene
-from .viewer import (
+from .drawing import (
     FLIGHT_PATH,
     GRID_HALF_WIDTH,
+    MAX_TRACE_POINTS,
     TRACE_PERIOD,
     automatic_force_scale,
     grid_spacing,
     plain_title,
 )
+from .replay import section_vectors
+from .scene import RobotScene
 
 TRACE_POINTS_PER_FRAME = 8  # wing-tip points kept from the rows between two frames
 RESCALE_ABOVE = 1.5  # a force this many times the scale's reference one rescales the arrows
 
 
 class LiveRun:
-    """What a viewer draws of one running simulation ``sim``."""
+    """What a viewer draws of one running simulation.
+
+    Parameters
+    ----------
+    viewer
+        The :class:`~.viewer.Viewer` to draw in (any object with its drawing methods).
+    sim
+        The :class:`~flapwing_pin.sim.Simulation` about to run; its plant's aerodynamic model
+        gives the arrows' directions.
+    """
 
     def __init__(self, viewer, sim):
         self.viewer = viewer
         model, q0 = sim.model, sim.q0
         floating = model.floating
         scene = RobotScene(model)
-        viewer._load(model, scene, scene.points(q0) - (q0[:3] if floating else 0.0))
+        viewer.load(model, scene, scene.points(q0) - (q0[:3] if floating else 0.0))
         experiment = sim.experiment.get("name") if isinstance(sim.experiment, dict) else None
         viewer.title = plain_title(model.name, experiment)
         aero = sim.plant.aero
         self.aero = aero
         self.drawn = np.zeros(0, dtype=int) if aero is None else np.flatnonzero(aero.areas > 0)
-        viewer._draw_arrows([aero.sections[i].name for i in self.drawn] if aero else ())
+        viewer.draw_arrows([aero.sections[i].name for i in self.drawn] if aero else ())
         self.reference = 0.0  # [N] the force that set an automatic scale
         viewer.force_scale = viewer.fixed_force_scale or 0.0
         self.grid = None  # [m] where a floating body's grid is (x, y, z)
         if floating:
-            viewer._draw_grid(np.zeros(3), 0.0, GRID_HALF_WIDTH * viewer.size)
+            viewer.draw_grid(np.zeros(3), 0.0, GRID_HALF_WIDTH * viewer.size)
             self._move_grid(q0[:3], float(scene.points(q0)[:, 2].min()))
         self.flight_path = FLIGHT_PATH if floating else None
         self.traces = {chain: [] for chain in viewer.scene.tips}
@@ -130,7 +144,7 @@ class LiveRun:
         """Send every trace as it is now."""
         for chain, points in self.traces.items():
             if points:
-                self.viewer._draw_trace(chain, np.array(points))
+                self.viewer.draw_trace(chain, np.array(points))
 
     def finish(self, result) -> None:
         """Draw the traces to the end of the run."""

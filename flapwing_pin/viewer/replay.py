@@ -7,30 +7,43 @@ the air-relative velocity) and ``s_3`` of section frame B,
     lift vector = −L_i R_0B s_3,    drag vector = −D_i R_0B s_1,
 
 whose sum is the section force ``F_i = −D_i s_1 − L_i s_3`` of eq. A4 in world axes. The
-kinematics come from the same aerodynamic model the simulation used: the experiment's
-configuration rebuilt with :func:`~flapwing_pin.sim.experiment.build_simulation`.
+kinematics come from the same aerodynamic model the simulation used, rebuilt from what the
+result stored (``result.config``, written by :meth:`~flapwing_pin.sim.Simulation.describe`):
+the prototype (the experiment's ``prototype``, else the configuration's), the plant's link
+parameters (``plant.model``: a plant scaled by an ``[uncertainty]`` table is rebuilt as it
+was), the section frames and areas, the air density, the wind
+(:func:`~flapwing_pin.aero.wind.wind_from_description`) and the hat basis (``plant.aero``).
+A result whose ``plant.model`` stores no link parameters is drawn with the prototype's nominal
+links, with a warning if its experiment had non-zero ``[uncertainty]`` spreads (its positions
+would then be those of the nominal plant). A wind that cannot be rebuilt (a bare function of
+time) draws no arrows, with a warning. Nothing is rerun (no trim analysis of a flight
+experiment) and the composition root :mod:`flapwing_pin.experiment` is not imported: the
+viewer stands below it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..aero.basis import HatBasis
 from ..aero.quasi_steady import AIR_DENSITY, QuasiSteadyAero
-from ..errors import FlapwingTypeError, FlapwingValueError, ModelFileError
+from ..aero.wind import wind_from_description
+from ..errors import FlapwingError, FlapwingTypeError, FlapwingValueError, ModelFileError
 from ..model import load_prototype
-from ..sim.experiment import build_simulation
+from ..schema import NAME_PATTERN
 from ..sim.live import check_frame_rate, check_speed
 from ..sim.result import SimulationResult
-from ..spec import load_spec
+from ..spec import SectionSpec, load_spec
+from .drawing import MAX_TRACE_POINTS
 from .scene import RobotScene
 
 log = logging.getLogger(__name__)
-
-MAX_TRACE_POINTS = 2000  # points of a drawn wing-tip trace
 
 
 def check_fps(fps) -> float:
@@ -89,20 +102,118 @@ def section_vectors(aero, drawn, q, v, t: float, lift, drag):
     return (state.positions[drawn], np.nan_to_num(lift_vectors), np.nan_to_num(drag_vectors))
 
 
-def _constant_wind(description) -> list | None:
-    """The vector of a logged steady wind (``Wind.describe()``), or None for any other wind."""
-    if not isinstance(description, dict) or description.get("kind") != "steady":
-        return None
-    mean = description.get("mean")
+def _has_uncertainty(experiment) -> bool:
+    """Whether an experiment table has an ``[uncertainty]`` table with a non-zero spread."""
+    table = experiment.get("uncertainty") if isinstance(experiment, dict) else None
+    if not isinstance(table, dict):
+        return False
+    return any(table.get(k) for k in ("mass", "length", "com", "inertia"))
+
+
+def _plant_spec(spec, described, experiment):
+    """``spec`` with the link parameters the plant had (a result's ``plant.model``).
+
+    A plant scaled by an ``[uncertainty]`` table differs from the nominal prototype; its
+    ``describe()`` holds every link's mass, ``d``, ``a``, COM and inertia, which is all the
+    scaling changes. Without them (a result that does not store them, or whose links are not
+    the prototype's) the nominal links stay, with a warning when the experiment had non-zero
+    spreads.
+    """
+    links = described.get("links") if isinstance(described, dict) else None
+    names = {link.name for link in spec.links}
+    why = None
+    if not isinstance(links, dict):
+        why = "its plant.model stores no link parameters"
+    elif set(links) != names:
+        why = (f"its plant.model describes links {sorted(links)}, the prototype has "
+               f"{sorted(names)}")
+    if why is None:
+        try:
+            stored = {name: {"mass": float(p["mass"]), "d": float(p["d"]), "a": float(p["a"]),
+                             "com": tuple(float(c) for c in p["com"]),
+                             "inertia": tuple(tuple(float(x) for x in row)
+                                              for row in p["inertia"])}
+                      for name, p in links.items()}
+        except (KeyError, TypeError, ValueError) as err:
+            why = f"its plant.model link parameters are malformed ({err!r})"
+    if why is not None:
+        if _has_uncertainty(experiment):
+            log.warning("the result's plant had scaled link parameters ([uncertainty]) but %s: "
+                        "it is drawn with the nominal %s model", why, spec.name)
+        return spec
+
+    def plant_link(link):
+        changes = {k: v for k, v in stored[link.name].items() if getattr(link, k) != v}
+        return dataclasses.replace(link, **changes) if changes else link
+
+    chains = tuple(dataclasses.replace(c, links=tuple(plant_link(x) for x in c.links))
+                   for c in spec.chains)
+    if all(x is y for x, y in zip((x for c in chains for x in c.links), spec.links,
+                                  strict=True)):
+        return spec
+    log.info("the result's plant differs from the nominal %s (scaled link parameters): "
+             "drawn as it was simulated", spec.name)
+    return dataclasses.replace(spec, chains=chains)
+
+
+def _plant_sections(spec, plant_aero: dict):
+    """``(spec, sections)``: the wing sections as the result's aerodynamic model had them.
+
+    The stored section frames (link, AC and rotation ``R_link,B``, in the convention of
+    :class:`~flapwing_pin.spec.SectionSpec`) and areas replace the prototype's sections when
+    they are the same sections (``sections`` is then None: the model's own); otherwise the
+    spec is unchanged and ``sections`` is what the aerodynamic model needs. A result without
+    section frames keeps the prototype's, with the stored areas.
+    """
+    frames, areas = plant_aero.get("section_frames"), plant_aero.get("areas")
+    if frames is None:
+        return (spec if areas is None else spec.with_areas(areas)), None
+    names = plant_aero.get("sections") or [s.name for s in spec.sections]
     try:
-        values = [float(x) for x in mean]
-    except (TypeError, ValueError):
+        sections = tuple(
+            SectionSpec(str(name), str(frame["link"]), tuple(float(x) for x in frame["ac"]),
+                        tuple(tuple(float(x) for x in row) for row in frame["rotation"]),
+                        float(area))
+            for name, frame, area in zip(names, frames, areas, strict=True))
+    except (KeyError, TypeError, ValueError) as err:
+        raise ModelFileError(f"the result's plant.aero section frames are malformed: "
+                             f"{err}") from err
+    if [s.name for s in spec.sections] == [s.name for s in sections]:
+        return dataclasses.replace(spec, sections=sections), None
+    return spec, sections
+
+
+def _plant_basis(description) -> HatBasis | None:
+    """The hat basis of a result's ``plant.aero.basis`` (None: the thesis's)."""
+    if not isinstance(description, dict) or "nodes_deg" not in description:
         return None
-    return values if len(values) == 3 else None
+    try:
+        return HatBasis(tuple(np.radians(np.asarray(description["nodes_deg"], dtype=float))),
+                        description.get("end_policy", "clamp"))
+    except (FlapwingError, TypeError, ValueError) as err:
+        log.warning("the result's hat basis %r cannot be rebuilt (%s): the thesis's is used "
+                    "(it does not change the drawn forces)", description, err)
+        return None
+
+
+def _plant_wind(description):
+    """The wind of a result's ``plant.aero.wind``, or None (with a warning) if it cannot be."""
+    try:
+        wind = wind_from_description(description)
+        why = "a function of time that is not stored"
+    except FlapwingError as err:
+        wind, why = None, str(err)
+    if wind is None:
+        log.warning("the result logs a wind %r that cannot be rebuilt (%s): lift and drag "
+                    "arrows are not drawn", description, why)
+    return wind
 
 
 class ResultReplay:
     """A :class:`SimulationResult` with the model and aerodynamics needed to draw it.
+
+    The model and the aerodynamic model (:attr:`aero`) are rebuilt from the result's stored
+    configuration, as the module doc says; the experiment is not rebuilt.
 
     Parameters
     ----------
@@ -112,8 +223,10 @@ class ResultReplay:
     Raises
     ------
     ModelFileError
-        A folder without a result, a result without samples, or one whose ``q`` does not fit
-        its prototype.
+        A folder without a result, a result without samples, one whose ``q`` does not fit
+        its prototype, or one whose stored section frames are malformed.
+    FlapwingValueError
+        A prototype that is neither packaged nor an existing data file.
     """
 
     def __init__(self, result):
@@ -136,42 +249,62 @@ class ResultReplay:
             self.sections, self._drawn = (), np.zeros(0, dtype=int)
 
     def _model_and_aero(self):
+        """The plant's model and aerodynamic model, rebuilt from the stored configuration.
+
+        See the module doc: the prototype's data, the plant's link parameters, section frames
+        and areas, air density, wind and basis as the result stored them. A floating prototype
+        is drawn on a fixed base or floating, as the width of the logged ``q`` says. The one
+        fallback: a result with a scaled plant (non-zero ``[uncertainty]`` spreads) whose
+        ``plant.model`` stores no link parameters is drawn with the nominal model, and a
+        warning says so. A wind that cannot be rebuilt (a bare function of time) draws no
+        arrows, with a warning.
+        """
         config = self.result.config or {}
         experiment = config.get("experiment")
-        if experiment:
-            sim = build_simulation(experiment)
-            model, aero = sim.plant.model, sim.plant.aero
-        else:
-            name = config.get("prototype")
-            if not name:
-                raise ModelFileError("the result's configuration names no prototype")
-            spec = load_spec(name)
-            plant_aero = (config.get("plant") or {}).get("aero")
-            if plant_aero and "areas" in plant_aero:
-                spec = spec.with_areas(plant_aero["areas"])
-            model = load_prototype(spec, fixed_base=True if spec.base == "floating" else None)
-            aero = None
-            wind = _constant_wind(plant_aero.get("wind")) if plant_aero else None
-            if plant_aero and wind is not None:
-                aero = QuasiSteadyAero(model, rho=float(plant_aero.get("rho", AIR_DENSITY)),
-                                       wind=wind)
-            elif plant_aero:
-                log.warning("the result logs a wind %r that is not a constant vector: lift and "
-                            "drag arrows are not drawn", plant_aero.get("wind"))
+        experiment = experiment if isinstance(experiment, dict) else {}
+        title = experiment.get("name")
+        if title is not None and not (isinstance(title, str)
+                                      and re.fullmatch(NAME_PATTERN, title)):
+            # It becomes the page's title and a file name: only what an experiment may be named.
+            raise ModelFileError(f"the result's experiment name {title!r} is not a valid name "
+                                 "(letters, digits, '_', '.', '-')")
+        name = experiment.get("prototype") or config.get("prototype")
+        if not name:
+            raise ModelFileError("the result's configuration names no prototype")
+        plant = config.get("plant")
+        plant = plant if isinstance(plant, dict) else {}
+        plant_aero = plant.get("aero") if isinstance(plant.get("aero"), dict) else None
+        spec = _plant_spec(load_spec(name), plant.get("model"), experiment)
+        sections = None
+        if plant_aero:
+            spec, sections = _plant_sections(spec, plant_aero)
+        model = self._fitting_model(spec)
+        aero = None
+        if plant_aero:
+            wind = _plant_wind(plant_aero.get("wind"))
+            if wind is not None:
+                aero = QuasiSteadyAero(model, sections,
+                                       rho=float(plant_aero.get("rho", AIR_DENSITY)),
+                                       wind=wind, basis=_plant_basis(plant_aero.get("basis")))
+        return model, aero
+
+    def _fitting_model(self, spec):
+        """``spec``'s model whose ``nq`` is the width of the logged ``q`` (fixed or floating)."""
         width = self.q_log.shape[1] if self.q_log.ndim == 2 else -1
+        model = load_prototype(spec, fixed_base=True if spec.base == "floating" else None)
         if width == model.nq:
-            return model, aero
-        spec = model.spec
-        if spec is not None and spec.base == "floating" and width == 7 + model.n_joints:
-            floating = load_prototype(spec, fixed_base=False)
-            if aero is not None:
-                aero = QuasiSteadyAero(floating, rho=aero.rho, wind=aero.wind, basis=aero.basis)
-            return floating, aero
+            return model
+        if spec.base == "floating" and width == 7 + model.n_joints:
+            return load_prototype(spec, fixed_base=False)
         raise ModelFileError(
             f"the result's q has {width} columns; {model.name} has nq = {model.nq}"
-            + (f" (or {7 + model.n_joints} floating)" if spec is not None
-               and spec.base == "floating" else "")
+            + (f" (or {7 + model.n_joints} floating)" if spec.base == "floating" else "")
         )
+
+    @property
+    def aero(self) -> QuasiSteadyAero | None:
+        """The aerodynamic model the arrows are drawn with; None when none are drawn."""
+        return self._aero
 
     @property
     def start(self) -> float:

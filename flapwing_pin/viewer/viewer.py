@@ -1,24 +1,14 @@
 """The meshcat viewer: a robot, its frames, lift and drag arrows, wing-tip traces, HTML export.
 
-Scene layout (meshcat paths under ``/meshcat``)::
-
-    flapwing                         the root; for a floating base it is shifted by −p_body so
-                                     that the camera, which looks at the origin, follows the body
-    flapwing/robot/<visual>          one node per URDF visual (box, cylinder, sphere)
-    flapwing/frames/dh/<frame>       DH frames as triads (hidden unless show_frames(True))
-    flapwing/frames/ac/<frame>       aerodynamic centres as triads
-    flapwing/forces/lift/<section>   lift arrows (blue), one per section with area > 0
-    flapwing/forces/drag/<section>   drag arrows (red), at the same scale [m/N] as lift
-    flapwing/traces/<chain>          wing-tip traces; ``flight_path`` for a floating body
-    flapwing/world/axes              world axes (x magenta, y brown, z black)
-    flapwing/world/grid              a horizontal grid under a floating body
-    flapwing/hud                     the live page's legend and time readout (:mod:`.overlay`)
-
-Arrows and triads are drawn over everything else (no depth test, drawn last), so neither the
-translucent wing panels nor the links hide them. The server is always ours and bound to
-127.0.0.1 (:mod:`.server`) unless ``zmq_url`` names one that is already running. A viewer is
-also an :class:`~flapwing_pin.sim.live.Observer`: ``sim.run(observer=viewer, speed=1.0)``
-streams the running loop to it (:mod:`.live`).
+A :class:`Viewer` draws the scene laid out in :mod:`.drawing` (the meshcat objects and poses
+come from there) and sends it to a meshcat server, which is always ours and bound to 127.0.0.1
+(:mod:`.server`) unless ``zmq_url`` names one that is already running. It replays a saved
+result (:meth:`Viewer.play`, resampled by :mod:`.replay`) and exports it as one HTML file
+(:func:`export_html`). A viewer is also an :class:`~flapwing_pin.sim.live.Observer`:
+``sim.run(observer=viewer, speed=1.0)`` streams the running loop to it, drawn by a
+:class:`~.live.LiveRun` through the viewer's public drawing methods (:meth:`Viewer.load`,
+:meth:`Viewer.draw_arrows`, :meth:`Viewer.draw_grid`, :meth:`Viewer.place_grid`,
+:meth:`Viewer.draw_trace`, :meth:`Viewer.draw_frame`).
 """
 
 from __future__ import annotations
@@ -31,12 +21,10 @@ import logging
 import math
 import time
 import webbrowser
-from html import escape as html_escape
 from pathlib import Path
 
 import meshcat
 import meshcat.animation as ma
-import meshcat.geometry as mg
 import meshcat.transformations as mtf
 import numpy as np
 import umsgpack
@@ -47,17 +35,27 @@ from .._validate import positive_number
 from ..errors import FlapwingTypeError
 from ..model import RobotModel, load_prototype
 from ..sim.store import atomic_write_text
-from .overlay import (
-    AXIS_COLORS,
-    DRAG_COLOR,
-    HUD_PATH,
-    HUD_PROPERTY,
-    LIFT_COLOR,
-    PATH_COLOR,
-    TRACE_COLOR,
-    hud_state,
-    overlay,
+from .drawing import (
+    ARROW_KINDS,
+    AXES_FRACTION,
+    FLIGHT_PATH,
+    FRAME_FRACTION,
+    ROOT,
+    TRACE_PERIOD,
+    OnTopMesh,
+    arrow_parts,
+    arrow_pose,
+    automatic_force_scale,
+    grid_lines,
+    grid_spacing,
+    page_title,
+    plain_title,
+    quaternion_wxyz,
+    trace_line,
+    triad,
 )
+from .live import LiveRun
+from .overlay import AXIS_COLORS, HUD_PATH, HUD_PROPERTY, hud_state, overlay
 from .replay import ReplayFrames, ResultReplay, check_fps, check_speed
 from .scene import RobotScene, meshcat_object
 from .server import ViewerServerError, start_server
@@ -68,17 +66,9 @@ except ImportError:  # pragma: no cover - dask brings msgpack along
     _packb = umsgpack.packb
 log = logging.getLogger(__name__)
 
-ROOT = "flapwing"
-ARROW_FRACTION = 0.4  # length of the longest arrow (lift or drag), per scene size
-FRAME_FRACTION = 0.08  # triad length per scene size
-AXES_FRACTION = 0.25  # world-axes length per scene size
-ON_TOP = 10  # three.js renderOrder of arrows and triads: drawn after the panels
 REPLY_TIMEOUT = 20.0  # [s] for the server to answer one command
-TRACE_PERIOD = 0.1  # [s] of wall time between two updates of the live wing-tip trace
 CAMERA_DIRECTION = (0.5, -1.0, 0.9)  # world axes, from the orbit centre to the camera
 CAMERA_DISTANCE = 0.9  # per diameter of the drawn scene around the origin
-GRID_HALF_WIDTH = 3.0  # [m] of a live run's grid, per scene size (moved under the body)
-FLIGHT_PATH = "flight_path"  # trace name of a floating body's path
 _TITLE = "<title>MeshCat</title>"
 
 
@@ -87,106 +77,6 @@ def check_force_scale(force_scale) -> float | None:
     if force_scale is None:
         return None
     return positive_number(force_scale, "force scale", "m/N", "arrow length per newton")
-
-
-def automatic_force_scale(size: float, *vectors) -> float:
-    """Return the arrows' one scale [m/N] for forces ``vectors`` (shapes ``(..., 3)``) [N].
-
-    The longest vector is ``ARROW_FRACTION`` × ``size`` [m] long; 0 when every one is zero.
-    """
-    largest = max((float(np.linalg.norm(v, axis=-1).max()) for v in vectors if np.size(v)),
-                  default=0.0)
-    return ARROW_FRACTION * size / largest if largest > 0 else 0.0
-
-
-class _OnTop:
-    """A meshcat object drawn after the others (three.js ``renderOrder``).
-
-    meshcat's ``set_property`` lower-cases property names, so ``renderOrder`` has to travel in
-    the object itself. With its material's depth test off, nothing hides the object.
-    """
-
-    def lower(self):
-        data = super().lower()
-        data["object"]["renderOrder"] = ON_TOP
-        return data
-
-
-class OnTopMesh(_OnTop, mg.Mesh):
-    """A mesh drawn over everything else (its material should have ``depthTest=False``)."""
-
-
-class OnTopLineSegments(_OnTop, mg.LineSegments):
-    """Line segments drawn over everything else."""
-
-
-def _on_top_lines(points: np.ndarray, colors: np.ndarray) -> mg.LineSegments:
-    """Line segments (pairs of rows of ``points``) with per-vertex colours, never hidden."""
-    material = mg.LineBasicMaterial(vertexColors=True, depthTest=False, transparent=True)
-    return OnTopLineSegments(mg.PointsGeometry(np.asarray(points, np.float32).T,
-                                               color=np.asarray(colors, np.float32).T), material)
-
-
-def _rgb(color: int) -> list:
-    return [((color >> 16) & 255) / 255, ((color >> 8) & 255) / 255, (color & 255) / 255]
-
-
-def triad(scale: float, colors=(0xFF0000, 0x00B000, 0x0060FF)) -> mg.LineSegments:
-    """Three axes of length ``scale`` [m], coloured ``colors`` (x, y, z), drawn over panels."""
-    points = np.zeros((6, 3))
-    for axis in range(3):
-        points[2 * axis + 1, axis] = scale
-    return _on_top_lines(points, np.repeat([_rgb(c) for c in colors], 2, axis=0))
-
-
-def grid_lines(center, half_width: float, spacing: float, z: float) -> mg.LineSegments:
-    """A horizontal square grid at height ``z`` [m] around ``center`` (x, y) [m]."""
-    count = max(1, int(math.ceil(half_width / spacing)))
-    ticks = np.arange(-count, count + 1) * spacing
-    cx, cy = (round(float(c) / spacing) * spacing for c in center[:2])
-    low, high = -count * spacing, count * spacing
-    points = []
-    for tick in ticks:
-        points += [[cx + tick, cy + low, z], [cx + tick, cy + high, z],
-                   [cx + low, cy + tick, z], [cx + high, cy + tick, z]]
-    line = mg.LineBasicMaterial(color=0x6E6E6E, transparent=True, opacity=0.6)
-    return mg.LineSegments(mg.PointsGeometry(np.asarray(points, np.float32).T), line)
-
-
-def grid_spacing(size: float) -> float:
-    """Return a round grid spacing [m] (1, 2 or 5 × 10^k) near half the scene ``size`` [m]."""
-    target = max(0.5 * size, 1e-3)
-    decade = 10.0 ** math.floor(math.log10(target))
-    return min((m * decade for m in (1.0, 2.0, 5.0, 10.0)), key=lambda x: abs(x - target))
-
-
-def _quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
-    pose = np.eye(4)
-    pose[:3, :3] = rotation
-    return mtf.quaternion_from_matrix(pose)
-
-
-def _rotation_y_to(direction: np.ndarray) -> np.ndarray:
-    """Return the smallest rotation taking the y axis to the unit vector ``direction``."""
-    y = np.array([0.0, 1.0, 0.0])
-    axis = np.cross(y, direction)
-    s, c = np.linalg.norm(axis), float(np.dot(y, direction))
-    if s < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    k = axis / s
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + s * kx + (1.0 - c) * kx @ kx
-
-
-def arrow_pose(origin: np.ndarray, vector: np.ndarray):
-    """Place a unit arrow along y from ``origin`` to ``origin + vector``.
-
-    Returns ``(position, rotation, length)``: the arrow's pose and its scale along y.
-    """
-    length = float(np.linalg.norm(vector))
-    rotation = _rotation_y_to(vector / length) if length > 0 else np.eye(3)
-    # A zero scale makes a singular matrix; a micrometre-long arrow is invisible all the same.
-    return np.asarray(origin, float), rotation, max(length, 1e-6)
 
 
 def _connect(zmq_url: str, timeout: float = REPLY_TIMEOUT) -> meshcat.Visualizer:
@@ -247,21 +137,6 @@ def _seek_script(start: float, speed: float) -> str:
 """
 
 
-def plain_title(model_name: str, experiment_name, speed: float | None = None) -> str:
-    """The title of a replay or live run, as plain text (escape it for HTML)."""
-    title = str(model_name) + (f" · {experiment_name}" if experiment_name else " replay")
-    return title if speed is None else title + f" · {speed:g}×"
-
-
-def page_title(model_name: str, experiment_name, speed: float) -> str:
-    """The HTML title of a replay.
-
-    Names come from result and data files: they are escaped, so a shared result cannot carry
-    markup or a script into the page.
-    """
-    return html_escape(plain_title(model_name, experiment_name, speed))
-
-
 class Viewer:
     """A robot in meshcat, on a server listening on 127.0.0.1 only.
 
@@ -317,7 +192,7 @@ class Viewer:
             self._vis = _connect(zmq_url)
             self._pipe = _pipeline(zmq_url)
             self.url = self._vis.url()
-            self._load(model)
+            self.load(model)
             self.show(model.home())
         except BaseException:
             self.close()
@@ -403,12 +278,21 @@ class Viewer:
     def _node(self, path: str):
         return self._vis[f"{ROOT}/{path}"]
 
-    def _load(self, model: RobotModel, scene: RobotScene | None = None, points=None,
-              frames: bool = True) -> None:
+    def load(self, model: RobotModel, scene: RobotScene | None = None, points=None,
+             frames: bool = True) -> None:
         """Draw ``model`` from scratch: visuals, frames (unless ``frames=False``), axes, camera.
 
-        ``points`` ``(K, 3)`` [m] are what the camera must see, relative to the body for a
-        floating base (the view follows it).
+        Parameters
+        ----------
+        model
+            The robot to draw; it becomes :attr:`model` and sets the scene size :attr:`size`.
+        scene
+            Its :class:`~.scene.RobotScene` (default: made from ``model``).
+        points
+            ``(K, 3)`` [m]: what the camera must see, relative to the body for a floating base
+            (the view follows it); default: the robot at its home pose.
+        frames
+            Draw the DH and aerodynamic-centre triads.
         """
         self.model = model
         self.scene = scene if scene is not None else RobotScene(model)
@@ -440,8 +324,12 @@ class Viewer:
             triad(AXES_FRACTION * self.size, AXIS_COLORS)))
         self._aim_camera(points)
 
-    def _draw_grid(self, center, z: float, half_width: float) -> None:
-        """A horizontal grid at height ``z`` [m] (the floating body's spatial reference)."""
+    def draw_grid(self, center, z: float, half_width: float) -> None:
+        """Draw a horizontal grid at height ``z`` [m] (a floating body's spatial reference).
+
+        It spans ``half_width`` [m] each way around ``center`` (x, y) [m], at the spacing of
+        :func:`~.drawing.grid_spacing` for this scene's :attr:`size`.
+        """
         grid = grid_lines(center, half_width, grid_spacing(self.size), z)
         self._send(lambda: self._node("world/grid").set_object(grid))
 
@@ -495,30 +383,26 @@ class Viewer:
             self._send_all(self._frame_commands(self._q))
         self._send(lambda: self._node("frames").set_property("visible", self._frames_visible))
 
-    def _draw_arrows(self, sections) -> None:
+    def draw_arrows(self, sections) -> None:
+        """Replace the arrows by a lift and a drag arrow for each name in ``sections``.
+
+        Each is a unit arrow along y (:func:`~.drawing.arrow_parts`) until :meth:`draw_frame`
+        (or an animation) places and stretches it.
+        """
         self._send(lambda: self._node("forces").delete())
         self._sections = tuple(sections)
-        radius = 0.006 * self.size
-        shaft = mg.Cylinder(0.8, radius)
-        head = mg.Cylinder(0.2, radiusTop=0.0, radiusBottom=2.5 * radius)
-        for kind, color in (("lift", LIFT_COLOR), ("drag", DRAG_COLOR)):
-            # Translucent objects are drawn after opaque ones, in renderOrder: with their depth
-            # test off, the arrows come out over the translucent wing panels.
-            material = mg.MeshLambertMaterial(color=color, transparent=True, depthTest=False)
+        for kind, color in ARROW_KINDS:
+            parts = arrow_parts(self.size, color)
             for section in self._sections:
                 node = self._node(f"forces/{kind}/{section}")
-                for part, geometry, offset in (("shaft", shaft, 0.4), ("head", head, 0.9)):
+                for part, geometry, material, transform in parts:
                     self._send(lambda n=node, p=part, g=geometry, m=material:
                                n[p].set_object(OnTopMesh(g, m)))
-                    self._send(lambda n=node, p=part, o=offset: n[p].set_transform(
-                        mtf.translation_matrix([0.0, o, 0.0])))
+                    self._send(lambda n=node, p=part, x=transform: n[p].set_transform(x))
 
-    def _draw_trace(self, chain: str, points: np.ndarray) -> None:
-        points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
-        if points.shape[0] < 2:
-            points = np.repeat(points[:1], 2, axis=0)
-        color = PATH_COLOR if chain == FLIGHT_PATH else TRACE_COLOR
-        line = mg.Line(mg.PointsGeometry(points.T), mg.LineBasicMaterial(color=color))
+    def draw_trace(self, chain: str, points: np.ndarray) -> None:
+        """Draw trace ``chain`` (a wing tip, or ``FLIGHT_PATH``) through ``points`` [m]."""
+        line = trace_line(chain, points)
         node = self._node(f"traces/{chain}")
         self._send(lambda: node.set_object(line))
 
@@ -538,7 +422,7 @@ class Viewer:
         absolute = [replay.scene.points(q) for q in sampled.q[::stride]]
         relative = [p - q[:3] for p, q in zip(absolute, sampled.q[::stride], strict=True)]
         points = np.concatenate(relative if floating else absolute)
-        self._load(replay.model, replay.scene, points, frames=with_frames)
+        self.load(replay.model, replay.scene, points, frames=with_frames)
         experiment = (replay.result.config or {}).get("experiment") or {}
         self.title = plain_title(replay.model.name, experiment.get("name")
                                  if isinstance(experiment, dict) else None)
@@ -546,9 +430,9 @@ class Viewer:
             path = replay.body_path(times)
             center = 0.5 * (path.min(axis=0) + path.max(axis=0))
             half = 0.5 * float(np.ptp(path[:, :2], axis=0).max()) + 2.0 * self.size
-            self._draw_grid(center, float(np.concatenate(absolute)[:, 2].min())
+            self.draw_grid(center, float(np.concatenate(absolute)[:, 2].min())
                             - 0.25 * self.size, half)
-        self._draw_arrows(replay.sections)
+        self.draw_arrows(replay.sections)
         self.force_scale = self.fixed_force_scale or automatic_force_scale(
             self.size, sampled.lift, sampled.drag)
         tips = [position + length * rotation[:, 1]
@@ -588,8 +472,6 @@ class Viewer:
 
     def start(self, sim) -> None:
         """Draw ``sim``'s robot and arrows before its first step (see :mod:`.live`)."""
-        from .live import LiveRun  # it draws with this module's helpers
-
         self._live = LiveRun(self, sim)
         self.frames_shown = 0
 
@@ -641,7 +523,7 @@ class Viewer:
             if now - last_trace >= TRACE_PERIOD or k == len(sampled) - 1:
                 upto = np.searchsorted(trace_times, sampled.times[k], side="right")
                 for chain, points in traces.items():
-                    self._draw_trace(chain, points[: max(upto, 1)])
+                    self.draw_trace(chain, points[: max(upto, 1)])
                 last_trace = now
             shown += 1
             k += 1
@@ -672,7 +554,7 @@ class Viewer:
                                                     with_frames=False)
         _, traces = self._traces(replay)
         for chain, points in traces.items():
-            self._draw_trace(chain, points)
+            self.draw_trace(chain, points)
         count = len(sampled)
         duration = replay.duration
         clip_fps = (count - 1) * speed / duration if duration > 0 else fps
@@ -686,7 +568,7 @@ class Viewer:
                 for name, pose in self.scene.visual_poses(sampled.q[k]).items():
                     frame[f"robot/{name}"].set_transform(pose @ self._intrinsic[name])
                 for path, (position, rotation, length) in self._arrow_poses(sampled, k):
-                    x, y, z, w = np.roll(_quaternion_wxyz(rotation), -1)
+                    x, y, z, w = np.roll(quaternion_wxyz(rotation), -1)
                     node = frame[path]
                     node.set_property("position", "vector3", [float(p) for p in position])
                     node.set_property("quaternion", "quaternion",

@@ -13,17 +13,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import entry, inline, kernel
 from .aero import forces_into, hat_values_into
+from .jit import entry, inline, kernel
 from .laws import control_into, velocity_jacobian_into
 from .linalg import cholesky_solve_into, lu_into, lu_solve_into
+from .protocol import LAW_SIZE, N_STROKE_JOINTS, TRAJ_STROKE
 from .records import DETAIL, NEXT_STEP, PIVOTS, ROWS, W_READY
-from .stroke import LAW_SIZE, N_STROKE_JOINTS, stroke_into
+from .stroke import stroke_into
 from .terms import model_terms_into
 
 EXPLICIT, ROSENBROCK = 0, 1
-TRAJ_SINE, TRAJ_STROKE = 0, 1
-# Status codes of run_block (backend.CompiledLoop turns them into messages).
+# Status codes of run_block (flapwing_pin.sim.compiled.CompiledLoop turns them into messages).
 RUNNING, FINISHED, NOT_FINITE, VELOCITY_BOUND, JOINT_LIMIT, SINGULAR_MASS, SINGULAR_W = range(7)
 
 

@@ -1,9 +1,9 @@
 """Icarus's stroke law (docs/icarus.md eq. F1), compiled: the reference of flight runs.
 
 The law of a window of update intervals is ``law = (f, N f, j, P0, P1, P2)`` (stroke frequency,
-update frequency, then 9 parameters each, in :data:`flapwing_pin.flight.stroke.PARAMETER_NAMES`
-order): interval ``j − 1`` blends P0 → P1, interval ``j`` blends P1 → P2, earlier intervals fly P0
-and later ones P2. A loop that updates the window before the step holding each interval's
+update frequency, then the 9 parameters each, in :data:`.protocol.STROKE_PARAMETERS` order):
+interval ``j − 1`` blends P0 → P1, interval ``j`` blends P1 → P2, earlier intervals fly P0 and
+later ones P2. A loop that updates the window before the step holding each interval's
 start evaluates every stage exactly as :class:`~flapwing_pin.flight.stroke.StrokeTrajectory`
 does.
 """
@@ -12,24 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import kernel
-
-NP = 9  # stroke parameters
-LAW_SIZE = 3 + 3 * NP
-N_STROKE_JOINTS = 6  # θ1, θ3, θ4, θ5, θ6 and the elevator (index −1 without a tail)
-
-
-def stroke_law(trajectory, j: int) -> np.ndarray:
-    """The kernel's law for the window of update interval ``j`` of a StrokeTrajectory."""
-    return np.concatenate([[trajectory.frequency, trajectory.update_frequency, float(j)],
-                           trajectory.parameters(j - 2), trajectory.parameters(j - 1),
-                           trajectory.parameters(j)])
-
-
-def stroke_tables(trajectory) -> tuple[np.ndarray, np.ndarray]:
-    """``(home, idx)`` of a StrokeTrajectory as the kernel reads them (indices as floats)."""
-    return (np.ascontiguousarray(trajectory.home, dtype=float),
-            np.array(list(trajectory.joint_indices) + [trajectory.elevator_index], dtype=float))
+from .jit import kernel
+from .protocol import N_PARAMETERS as NP
 
 
 @kernel

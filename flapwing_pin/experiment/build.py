@@ -39,6 +39,9 @@ from ..errors import FlapwingValueError
 from ..flight.loads import body_pose, flapping_trajectory
 from ..model import load_prototype
 from ..schema import as_dict
+from ..sim.plant import Plant
+from ..sim.simulator import Simulation
+from ..sim.trajectory import SinusoidTrajectory, thesis_flapping
 from ..spec import PROTOTYPE_NAMES, load_spec
 from .config import (
     AdaptiveDissipativeConfig,
@@ -52,9 +55,6 @@ from .config import (
     SteadyWind,
     ThesisFlapping,
 )
-from .plant import Plant
-from .simulator import Simulation, SimulationSettings
-from .trajectory import SinusoidTrajectory, thesis_flapping
 
 EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "experiments"
 # The link-to-B rotation the thesis prints for every Daedalus section (Section 3.3.2), read as
@@ -96,9 +96,13 @@ def experiment_path(name_or_path) -> Path:
 def load_experiment(name_or_path, overrides=()) -> ExperimentConfig:
     """The validated configuration of an experiment with ``overrides`` applied.
 
-    ``name_or_path``: a packaged name, the path of a TOML file, or an already parsed table
-    (a dict, e.g. the ``experiment`` record of a saved result). A relative ``prototype`` path
-    is read relative to the file that names it.
+    ``name_or_path``: a packaged name, the path of a TOML file, an already parsed table (a
+    dict, e.g. the ``experiment`` record of a saved result), or a validated
+    :class:`ExperimentConfig` (returned as it is when there are no overrides: it is never
+    validated twice). A relative ``prototype`` path is read relative to the file that names it.
+
+    ``overrides``: ``"section.key=value"`` strings as ``flapwing run --set`` passes them (the
+    value read as TOML), or typed ``(key, value)`` pairs (a sweep's cases, the CLI's options).
 
     Raises
     ------
@@ -108,7 +112,10 @@ def load_experiment(name_or_path, overrides=()) -> ExperimentConfig:
     ModelFileError
         A file that cannot be read or parsed.
     """
+    overrides = list(overrides)
     if isinstance(name_or_path, ExperimentConfig):
+        if not overrides:
+            return name_or_path
         raw, where, folder = as_dict(name_or_path), f"experiment {name_or_path.name}", None
     elif isinstance(name_or_path, dict):
         raw, where, folder = copy.deepcopy(name_or_path), "experiment", None
@@ -130,35 +137,45 @@ def _resolve(prototype: str, folder: Path) -> str:
     return str((folder / prototype).resolve())
 
 
-def apply_override(cfg: dict, item: str) -> None:
-    """Set ``cfg[a][b] = value`` from ``"a.b=value"``.
+def apply_override(cfg: dict, item) -> None:
+    """Set ``cfg[a][b] = value`` from ``"a.b=value"`` or a typed pair ``("a.b", value)``.
 
-    The value is read as TOML (``true``, ``1e-3``, ``"text"``, ``[0, -5, 0]``,
+    A string's value is read as TOML (``true``, ``1e-3``, ``"text"``, ``[0, -5, 0]``,
     ``{kind = "sine"}``); text that is not a TOML value is taken as a plain string, so that
     ``simulation.integrator=rk4`` works, and the schema then refuses it wherever a string does
-    not belong (``False`` for a boolean, ``abc`` for a number).
+    not belong (``False`` for a boolean, ``abc`` for a number). A pair's value is used as it is.
     """
-    if not isinstance(item, str) or "=" not in item:
+    if isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str):
+        key, value = item
+        text = f"{key}={value!r}"
+    elif isinstance(item, str) and "=" in item:
+        key, raw = item.split("=", 1)
+        value = parse_value(raw.strip())
+        if value is None:
+            value = raw.strip()
+        text = item
+    else:
         raise FlapwingValueError(f"override {item!r} must look like section.key=value")
-    key, raw = item.split("=", 1)
     parts = key.strip().split(".")
     if not key.strip() or any(not p for p in parts):
-        raise FlapwingValueError(f"override {item!r} has an empty key")
-    value = parse_value(raw.strip())
-    if value is None:
-        value = raw.strip()
+        raise FlapwingValueError(f"override {text!r} has an empty key")
     node = cfg
     for depth, part in enumerate(parts[:-1]):
-        node = node.setdefault(part, {})
+        if node.get(part) is None:  # absent, or an optional table left unset
+            node[part] = {}
+        node = node[part]
         if not isinstance(node, dict):
             raise FlapwingValueError(
-                f"override {item!r}: {'.'.join(parts[: depth + 1])} is not a table")
+                f"override {text!r}: {'.'.join(parts[: depth + 1])} is not a table")
     node[parts[-1]] = value
 
 
 def _basis(cfg) -> HatBasis:
     b = cfg.aero.basis
-    return HatBasis.uniform(b.start_deg, b.stop_deg, b.step_deg, b.end_policy)
+    try:
+        return HatBasis.uniform(b.start_deg, b.stop_deg, b.step_deg, b.end_policy)
+    except FlapwingValueError as err:
+        raise FlapwingValueError(f"aero.basis: {err}") from None
 
 
 def _wind(cfg, duration: float):
@@ -292,7 +309,10 @@ def build_simulation(cfg) -> Simulation:
     spec = load_spec(cfg.prototype)
     prototype_areas = [s.area for s in spec.sections]
     if cfg.aero.override_areas is not None:
-        spec = spec.with_areas(cfg.aero.override_areas)
+        try:
+            spec = spec.with_areas(cfg.aero.override_areas)
+        except FlapwingValueError as err:
+            raise FlapwingValueError(f"aero.override_areas: {err}") from None
     if cfg.aero.section_frames == "thesis_literal":
         spec = dataclasses.replace(spec, sections=tuple(
             dataclasses.replace(sec, rotation=tuple(map(tuple, THESIS_LITERAL_B.T)))
@@ -305,8 +325,6 @@ def build_simulation(cfg) -> Simulation:
         raise FlapwingValueError(f"{spec.name!r} floats: use mode = \"mounted\" or "
                                  "\"free_flight\"")
     floating = mode == "free_flight"
-    if cfg.body is not None and not floating:
-        raise FlapwingValueError("[body] applies to mode = \"free_flight\" only")
 
     def load(prototype_spec):
         if spec.base == "floating":
@@ -327,10 +345,7 @@ def build_simulation(cfg) -> Simulation:
     truth, omega_true = _truth(plant_aero, cfg)
     plant = Plant(plant_model, plant_aero, truth, torque_limit=cfg.plant.torque_limit)
     controller, omega0 = _controller(cfg, spec, model, aero, truth, omega_true)
-    settings = SimulationSettings(
-        duration=s.duration, dt=s.dt, integrator=s.integrator, control_dt=s.control_dt,
-        log_dt=s.log_dt, velocity_bound=s.velocity_bound,
-        stop_at_joint_limits=s.stop_at_joint_limits, backend=s.backend)
+    settings = s.settings
     q0 = None
     if s.q0_deg is not None:
         if len(s.q0_deg) != model.n_joints:
@@ -351,23 +366,22 @@ def build_simulation(cfg) -> Simulation:
             q0 = joints
     flight = None
     if cfg.flight is not None:
-        from ..flight.setup import prepare_flight
+        from .flight import prepare_flight
 
         flight = prepare_flight(cfg.flight, plant_model, plant_aero, truth, s.dt)
         q0, v0 = flight.q0, flight.v0
     _check_initial_pose(model, q0)
     noise = cfg.noise
     trajectory = flight.trajectory if flight is not None else _trajectory(cfg, model)
-    sim = Simulation(plant, controller, trajectory, settings, q0=q0, v0=v0,
-                     omega0=omega0, omega_true=omega_true,
-                     noise=None if noise is None else (noise.q_std, noise.v_std, noise.seed))
-    if flight is not None:
-        sim.supervisor = flight.supervisor
-        sim.flight = flight.reference()
-    sim.experiment = as_dict(cfg)
-    sim.area_override = None if cfg.aero.override_areas is None else {
-        "prototype": prototype_areas, "used": [sec.area for sec in spec.sections]}
-    return sim
+    return Simulation(
+        plant, controller, trajectory, settings, q0=q0, v0=v0, omega0=omega0,
+        omega_true=omega_true,
+        noise=None if noise is None else (noise.q_std, noise.v_std, noise.seed),
+        supervisor=None if flight is None else flight.supervisor,
+        flight=None if flight is None else flight.reference(),
+        experiment=as_dict(cfg),
+        area_override=None if cfg.aero.override_areas is None else {
+            "prototype": prototype_areas, "used": [sec.area for sec in spec.sections]})
 
 
 def _check_initial_pose(model, q0) -> None:

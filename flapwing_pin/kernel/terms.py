@@ -8,8 +8,8 @@ passes the plant's terms to the law instead of computing them twice.
 
 from __future__ import annotations
 
-from ._jit import inline
 from .aero import sections_into
+from .jit import inline
 from .linalg import cholesky_into
 from .rigid_body import kinematics_into, mass_matrix_into, rnea_into
 

@@ -1,11 +1,13 @@
-"""A :class:`~flapwing_pin.sim.Simulation` run in the compiled kernel.
+"""A :class:`~flapwing_pin.sim.Simulation` run in the compiled kernel (:mod:`flapwing_pin.kernel`).
 
 :class:`CompiledLoop` copies everything the run needs into the kernel's records once (the
-models from Pinocchio's, section frames, the law's gains, the wind, the trajectory, the
+models from Pinocchio's, section frames, the law's gains, the wind, the trajectory's table, the
 integrator's coefficients), allocates every workspace and the log, and calls
-:func:`.loop.run_block` for blocks of steps, between which it reports progress and lets Python
-handle Ctrl-C. A part of a run the kernel does not cover raises :class:`~.tables.Unsupported`
-while the loop is being built, and the simulation falls back to the NumPy path.
+:func:`~flapwing_pin.kernel.loop.run_block` for blocks of steps, between which it reports
+progress and lets Python handle Ctrl-C. A part of a run the kernel does not cover raises
+:class:`~flapwing_pin.kernel.tables.Unsupported` while the loop is being built, and the
+simulation falls back to the NumPy path. The trajectory and the supervisor describe themselves
+(:mod:`flapwing_pin.kernel.protocol`): nothing here knows their classes.
 """
 
 from __future__ import annotations
@@ -17,16 +19,10 @@ import time
 
 import numpy as np
 
-from ...flight.control import StrokeController
-from ...flight.stroke import StrokeTrajectory
-from .. import peaks
-from ..integrators import ExplicitRungeKutta, get_integrator
-from ..result import SimulationResult, run_info
-from ..trajectory import ConstantTrajectory, SinusoidTrajectory
-from . import _jit, laws, loop
-from .records import LOOP, NEXT_STEP, PIVOTS, ROWS, Buffer, Loop, LoopSystem
-from .stroke import LAW_SIZE, N_STROKE_JOINTS, stroke_law, stroke_tables
-from .tables import (
+from ..kernel import jit, laws, loop
+from ..kernel.protocol import LAW_SIZE, N_STROKE_JOINTS, TRAJ_STROKE
+from ..kernel.records import DETAIL, LOOP, NEXT_STEP, PIVOTS, ROWS, Buffer, Loop, LoopSystem
+from ..kernel.tables import (
     Unsupported,
     air_record,
     hat_tables,
@@ -34,6 +30,9 @@ from .tables import (
     model_record,
     truth_record,
 )
+from . import peaks
+from .integrators import ExplicitRungeKutta, get_integrator
+from .result import SimulationResult, run_info
 
 log = logging.getLogger(__name__)
 
@@ -42,20 +41,11 @@ log = logging.getLogger(__name__)
 BLOCK_STEPS = 2000
 
 
-def _stroke_region(trajectory) -> np.ndarray:
-    """The stroke law's window (of update interval 0), home pose and joint indices."""
-    return np.concatenate([stroke_law(trajectory, 0), *stroke_tables(trajectory)])
-
-
-def _trajectory(trajectory, n: int) -> tuple[np.ndarray, float]:
-    if type(trajectory) is StrokeTrajectory:
-        return np.zeros((3, n)), 0.0
-    if type(trajectory) is SinusoidTrajectory:
-        rows = [trajectory.offsets, trajectory.amplitudes, trajectory.phases]
-        return np.array(rows, dtype=float), trajectory.omega
-    if type(trajectory) is ConstantTrajectory:
-        return np.array([trajectory.q, np.zeros(n), np.zeros(n)], dtype=float), 0.0
-    raise Unsupported(f"the trajectory {type(trajectory).__name__} (Python code)")
+def _trajectory_table(trajectory):
+    table = trajectory.kernel_table()
+    if table is None:
+        raise Unsupported(f"the trajectory {type(trajectory).__name__} (Python code)")
+    return table
 
 
 def _tableau(name: str):
@@ -82,16 +72,17 @@ class CompiledLoop:
 
     def __init__(self, sim):
         self.sim = sim
-        stroke = type(sim.trajectory) is StrokeTrajectory
-        if sim.supervisor is not None and not (stroke and type(sim.supervisor) is
-                                               StrokeController):
-            raise Unsupported("an outer loop (a supervisor) other than the stroke controller")
+        self.table = _trajectory_table(sim.trajectory)
+        stroke = self.table.kind == TRAJ_STROKE
+        if sim.supervisor is not None and not (stroke and sim.supervisor.acts_at_updates):
+            raise Unsupported("an outer loop (a supervisor) that acts at other times than the "
+                              "stroke law's updates")
         plant, controller = sim.plant, sim.controller
         model = plant.model
         n, nq, nv, p = model.n_joints, model.nq, model.nv, controller.n_params
         plant_aero = plant.aero
         n_sections = 0 if plant_aero is None else plant_aero.n_sections
-        law_aero = getattr(controller, "aero", None)
+        law_aero = controller.aero
         truth = truth_record(plant.coefficients, n_sections)
         air = air_record(None if plant_aero is None else plant_aero.wind)
         if law_aero is not None and plant_aero is not None and law_aero is not plant_aero:
@@ -99,7 +90,7 @@ class CompiledLoop:
             if not (np.array_equal(other.info, air.info)
                     and np.array_equal(other.series, air.series)):
                 raise Unsupported("a controller whose aerodynamic model has another wind")
-        coefficients = getattr(controller, "coefficients", None)
+        coefficients = controller.coefficients
         if coefficients is not None and coefficients is not plant.coefficients:
             raise Unsupported("computed torque cancelling other coefficients than the plant's")
         n_hats = max(truth.info[0]["n_nodes"], law_aero.basis.size if law_aero else 2)
@@ -125,7 +116,7 @@ class CompiledLoop:
         kind, rk_a, rk_b, rk_c, ros_c, ros_gamma, refresh = _tableau(settings.integrator)
         s = rk_a.shape[0]
         nx = nq + nv + p
-        traj, omega = _trajectory(sim.trajectory, n)
+        table = self.table
         hat_nodes, hat_policy = hat_tables(law_aero.basis if law_aero is not None else None)
         n_hats = max(self.system.truth.info[0]["n_nodes"], hat_nodes.size)
         info = np.zeros(1, dtype=LOOP)[0]
@@ -138,9 +129,8 @@ class CompiledLoop:
             has_noise=sim.noise is not None, has_true=sim._lyapunov_omega is not None,
             has_limit=plant.torque_limit is not None,
             check_limits=settings.stop_at_joint_limits,
-            velocity_bound=settings.velocity_bound, traj_omega=omega,
-            traj_kind=(loop.TRAJ_STROKE if type(sim.trajectory) is StrokeTrajectory
-                       else loop.TRAJ_SINE),
+            velocity_bound=settings.velocity_bound, traj_omega=table.omega,
+            traj_kind=table.kind,
             log_hats=bool(p and sim._layout_matches()), hat_policy=hat_policy,
             n_hat_nodes=hat_nodes.size, n_hats=n_hats)
         for key, value in scalars.items():
@@ -158,9 +148,8 @@ class CompiledLoop:
             info["o_" + name] = layout.add(name, shape)
         values = {
             "rk_a": rk_a, "rk_b": np.array(rk_b), "rk_c": np.array(rk_c), "ros_c": ros_c,
-            "traj": traj, "lower": model.lower_limits,
-            **({"stroke": _stroke_region(sim.trajectory)}
-               if type(sim.trajectory) is StrokeTrajectory else {}), "upper": model.upper_limits,
+            "traj": table.rows, "lower": model.lower_limits, "upper": model.upper_limits,
+            **({"stroke": table.stroke} if table.stroke is not None else {}),
             "hat_nodes": hat_nodes, "x": np.concatenate([sim.q0, sim.v0, sim.omega0]),
             "peak": np.stack([np.full(n, peaks.EMPTY), np.full(n, np.nan)]),
         }
@@ -242,7 +231,7 @@ class CompiledLoop:
         of the stroke law moves to interval ``k``.
         """
         sim, lp = self.sim, self.loop
-        traj, dt = sim.trajectory, sim.settings.dt
+        dt = sim.settings.dt
         k = self._updates
         if step >= self._decision(k):
             if sim.supervisor is not None:
@@ -250,14 +239,14 @@ class CompiledLoop:
                 nq, nv = sim.model.nq, sim.model.nv
                 sim.supervisor(step * dt, x[:nq].copy(), x[nq : nq + nv].copy())
             start = int(lp.info[0]["o_stroke"])
-            lp.buf[start : start + LAW_SIZE] = stroke_law(traj, k)
+            lp.buf[start : start + LAW_SIZE] = self.table.window(k)
             self._updates = k = k + 1
         return self._decision(k)
 
     def _decision(self, k: int) -> int:
         """The step holding the start of update interval ``k``."""
         dt = self.sim.settings.dt
-        return max(0, int(math.ceil((k * self.sim.trajectory.update_period - 1e-12) / dt)) - 1)
+        return max(0, int(math.ceil((k * self.table.update_period - 1e-12) / dt)) - 1)
 
     def series(self, first: int = 0, stop: int | None = None) -> dict:
         """Logged rows ``first`` to ``stop`` (default: all so far), as the NumPy path's series."""
@@ -271,7 +260,7 @@ class CompiledLoop:
 
     def _why(self, code: int, detail) -> str:
         model = self.sim.model
-        where, value = int(self.loop.ints[2]), float(detail[0])
+        where, value = int(self.loop.ints[DETAIL]), float(detail[0])
         if code == loop.NOT_FINITE:
             return "the state became NaN or infinite"
         if code == loop.VELOCITY_BOUND:
@@ -296,4 +285,4 @@ def _announce_compilation() -> None:
         cached = True
     if not cached:
         log.warning("compiling the simulation kernel: once per installation, about a minute; "
-                    "later runs load it from %s", _jit.CACHE_FOLDER)
+                    "later runs load it from %s", jit.CACHE_FOLDER)

@@ -12,19 +12,19 @@ import math
 
 import numpy as np
 
-from ...aero.basis import HatBasis
-from ...aero.coefficients import BasisCoefficients, CombinedCoefficients, StallCoefficients
-from ...aero.quasi_steady import QuasiSteadyAero, Wind
-from ...aero.wind import DrydenTurbulence, SineGust
-from ...controllers import (
+from ..aero.basis import HatBasis
+from ..aero.coefficients import BasisCoefficients, CombinedCoefficients, StallCoefficients
+from ..aero.quasi_steady import QuasiSteadyAero, Wind
+from ..aero.wind import DrydenTurbulence, SineGust
+from ..controllers import (
     AdaptiveDissipative,
     AdaptiveInversion,
     ApproximateInversion,
     ComputedTorque,
     FloatingBaseInversion,
 )
-from ...model import RobotModel
-from ...urdfgen import dh_frame_name
+from ..model import RobotModel
+from ..urdfgen import dh_frame_name
 from . import laws
 from .aero import (
     CLAMP,

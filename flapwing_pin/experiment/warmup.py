@@ -1,4 +1,4 @@
-"""``python -m flapwing_pin.sim.compiled``: compile the kernels now (the Makefile's install does).
+"""``python -m flapwing_pin.experiment.warmup``: compile the kernels now (as the install does).
 
 One short run compiles the closed loop: every experiment uses the same kernel, whatever its
 model, law or integrator. One step of Icarus's body along the stroke compiles the flight
@@ -8,7 +8,7 @@ kernel (``flapwing trim``, e9's trim).
 import sys
 import time
 
-from ..experiment import build_simulation, load_experiment
+from .build import build_simulation, load_experiment
 
 
 def main() -> int:
@@ -26,12 +26,12 @@ def main() -> int:
 
 
 def _flight_step() -> None:
-    from ...aero.coefficients import stall_coefficients
-    from ...aero.quasi_steady import QuasiSteadyAero
-    from ...flight import defaults
-    from ...flight.orbit import CompiledBodyDynamics, body_state
-    from ...flight.stroke import StrokeParameters
-    from ...model import load_prototype
+    from ..aero.coefficients import stall_coefficients
+    from ..aero.quasi_steady import QuasiSteadyAero
+    from ..flight import defaults
+    from ..flight.orbit import CompiledBodyDynamics, body_state
+    from ..flight.stroke import StrokeParameters
+    from ..model import load_prototype
 
     model = load_prototype("icarus", fixed_base=False)
     dyn = CompiledBodyDynamics(model, QuasiSteadyAero(model, wind=(-defaults.AIRSPEED, 0.0, 0.0)),

@@ -5,19 +5,19 @@ reference the tests compare against. They reuse the closed loop's compiled piece
 terms (``M`` and its Cholesky factor, ``h``, the section state; the factor's leading 6 × 6
 block is the factor of ``M_bb``), the true aerodynamic force, the configuration rate.
 
-The stroke law (eq. F1) is passed as the window of :mod:`flapwing_pin.sim.compiled.stroke`.
+The stroke law (eq. F1) is passed as the window of :mod:`flapwing_pin.kernel.stroke`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..sim.compiled._jit import entry, kernel
-from ..sim.compiled.aero import forces_into
-from ..sim.compiled.linalg import cholesky_solve_into
-from ..sim.compiled.loop import configuration_rate_into
-from ..sim.compiled.stroke import stroke_into
-from ..sim.compiled.terms import model_terms_into
+from .aero import forces_into
+from .jit import entry, kernel
+from .linalg import cholesky_solve_into
+from .loop import configuration_rate_into
+from .stroke import stroke_into
+from .terms import model_terms_into
 
 
 @kernel

@@ -22,6 +22,7 @@ from ..aero.basis import END_POLICIES, THESIS_NODES_DEG
 from ..aero.coefficients import StallCoefficients
 from ..aero.quasi_steady import AIR_DENSITY, THESIS_WIND
 from ..aero.wind import DrydenTurbulence, SineGust, low_altitude_lengths
+from ..errors import FlapwingValueError
 from ..flight import defaults as _FLIGHT
 from ..schema import (
     NAME_PATTERN,
@@ -35,8 +36,8 @@ from ..schema import (
     setting,
     validate,
 )
-from .integrators import INTEGRATORS
-from .simulator import BACKENDS, SimulationSettings
+from ..sim.integrators import INTEGRATORS
+from ..sim.simulator import BACKENDS, SimulationSettings
 
 
 def _defaults(cls) -> SimpleNamespace:
@@ -47,10 +48,6 @@ def _defaults(cls) -> SimpleNamespace:
 # The one source of each default: the classes the configuration builds.
 _SIM, _SINE, _DRYDEN, _STALL = (_defaults(c) for c in (SimulationSettings, SineGust,
                                                        DrydenTurbulence, StallCoefficients))
-
-# Above these the log (and measurement noise) would not fit in memory.
-MAX_LOG_SAMPLES = 5_000_000
-MAX_STEPS = 1_000_000_000
 
 Weight = Annotated[float, Field(ge=0.0, strict=True)]
 Gain = Number | tuple[Number, ...] | tuple[tuple[Number, ...], ...]
@@ -79,22 +76,24 @@ class SimulationConfig:
         None, "initial joint angles; not set: zero (fixed base) or the home pose (Icarus)", "deg")
 
     @model_validator(mode="after")
-    def _consistent(self):
-        if self.dt > self.duration:
-            raise ValueError(f"dt = {self.dt} s is longer than duration = {self.duration} s")
-        if self.log_dt > self.duration:
-            raise ValueError(f"log_dt = {self.log_dt} s is longer than duration = "
-                             f"{self.duration} s: the run would log one sample")
-        if self.control_dt is not None and self.control_dt < self.dt:
-            raise ValueError(f"control_dt = {self.control_dt} s is shorter than dt = {self.dt} s")
-        steps = self.duration / self.dt
-        samples = steps / max(1, round(self.log_dt / self.dt))
-        if steps > MAX_STEPS:
-            raise ValueError(f"duration / dt = {steps:.3g} steps exceeds {MAX_STEPS:.0e}")
-        if samples > MAX_LOG_SAMPLES:
-            raise ValueError(f"duration / log_dt = {samples:.3g} logged samples exceeds "
-                             f"{MAX_LOG_SAMPLES:.0e}: raise log_dt")
+    def _settings(self):
+        # The settings' own checks are the rules (the schema repeats none of them); the
+        # object they validate is the one the simulation receives (:meth:`settings`).
+        try:
+            settings = SimulationSettings(
+                duration=self.duration, dt=self.dt, integrator=self.integrator,
+                control_dt=self.control_dt, log_dt=self.log_dt,
+                velocity_bound=self.velocity_bound,
+                stop_at_joint_limits=self.stop_at_joint_limits, backend=self.backend)
+        except FlapwingValueError as err:
+            raise ValueError(str(err)) from None
+        object.__setattr__(self, "_validated", settings)
         return self
+
+    @property
+    def settings(self) -> SimulationSettings:
+        """The :class:`~flapwing_pin.sim.SimulationSettings` this table validated."""
+        return self._validated
 
 
 @dataclass(config=STRICT)
@@ -432,9 +431,10 @@ class ExperimentConfig:
             if self.trajectory != ThesisFlapping():
                 raise ValueError("[flight] flies the trim's stroke law: remove [trajectory]")
             updates = self.flight.updates_per_stroke
-            if _FLIGHT.STEPS_PER_PERIOD % updates:
-                raise ValueError(f"flight.updates_per_stroke = {updates} must divide "
-                                 f"{_FLIGHT.STEPS_PER_PERIOD} (the trim's steps per stroke)")
+            try:
+                _FLIGHT.check_updates(updates, name="flight.updates_per_stroke")
+            except FlapwingValueError as err:
+                raise ValueError(str(err)) from None
             interval = 1.0 / (self.flight.frequency_hz * updates)
             if interval < 2 * self.simulation.dt:
                 raise ValueError(

@@ -6,13 +6,13 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-from ._progress import progress_bar
-from .flight.loads import flight_metrics
-from .sim import transient
-from .sim.experiment import build_simulation, load_experiment
-from .sim.metrics import compute_metrics, write_metrics
-from .sim.result import SimulationResult
-from .sim.store import ResultFolder, check_writable_folder
+from .._progress import progress_bar
+from ..flight.loads import flight_metrics
+from ..sim import transient
+from ..sim.metrics import compute_metrics, write_metrics
+from ..sim.result import SimulationResult
+from ..sim.store import ResultFolder, check_writable_folder
+from .build import build_simulation, load_experiment
 
 log = logging.getLogger(__name__)
 
@@ -82,8 +82,7 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
     start = None
     if refine_start and result.t.size > 1:
         start = transient.refine_start(sim)
-    layout = getattr(sim.controller, "aero", None)
-    layout = layout.layout if layout is not None else None
+    layout = sim.controller.aero.layout if sim.controller.aero is not None else None
     extra_metrics = {}
     if sim.model.spec is not None and sim.model.spec.base == "floating" and result.t.size > 1:
         extra_metrics, extra_series = flight_metrics(sim, result)
@@ -94,12 +93,12 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
         write_metrics(metrics, out.path)
         paths = []
         if figures and result.t.size > 0:  # a run stopped at its first step too
-            from .plots import plot_result  # matplotlib: imported when figures are drawn
+            from ..plots import plot_result  # matplotlib: imported when figures are drawn
 
             names = [s.name for s in sim.plant.aero.sections] if sim.plant.aero else None
             paths = plot_result(result, out.path, section_names=names, layout=layout)
         if html and result.t.size > 1:
-            from .viewer import export_html
+            from ..viewer import export_html
 
             export_html(result, out.file("animation.html"))
         result.write(out)

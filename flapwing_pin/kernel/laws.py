@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import kernel
 from .aero import forces_into, regressor_times, regressor_transpose_times
+from .jit import kernel
 from .linalg import cholesky_into, cholesky_solve_into, dot, quadratic
 from .rigid_body import rnea_into
 

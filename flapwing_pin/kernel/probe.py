@@ -5,8 +5,8 @@ The simulation never calls these: each is compiled the first time a test does.
 
 from __future__ import annotations
 
-from ._jit import entry
 from .aero import forces_into, regressor_times, regressor_transpose_times
+from .jit import entry
 from .laws import control_into, velocity_jacobian_into
 from .rigid_body import rnea_into
 from .terms import model_terms_into

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import kernel
+from .jit import kernel
 from .rigid_body import point_jacobian_into, point_velocity_into
 
 CLAMP, ZERO, EXTEND = 0, 1, 2

@@ -123,7 +123,7 @@ LOOP = np.dtype([
     # constants, at offsets into the loop's buffer
     ("o_rk_a", i8), ("o_rk_b", i8), ("o_rk_c", i8), ("o_ros_c", i8),  # tableau
     ("o_traj", i8),  # (3, n) offsets, amplitudes, phases of q_d = o + A sin(ω t + φ)
-    ("traj_kind", i8),  # TRAJ_SINE, or TRAJ_STROKE: Icarus's stroke law (compiled.stroke)
+    ("traj_kind", i8),  # protocol.TRAJ_SINE, or TRAJ_STROKE: Icarus's stroke law (kernel.stroke)
     ("o_stroke", i8),  # the stroke law's window (LAW_SIZE), home pose (n), joint indices (6)
     ("o_limit", i8), ("o_lower", i8), ("o_upper", i8),  # (n,)
     ("o_omega_true", i8), ("o_hat_nodes", i8),

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import kernel
+from .jit import kernel
 from .records import SCRATCH_ROWS
 
 REVOLUTE, PRISMATIC, FREE_FLYER = 0, 1, 2

@@ -14,11 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import FlapwingValueError
-from . import defaults
-from .control import StrokeController
-from .orbit import CompiledBodyDynamics, orbit_states, retract, rotation
-from .stroke import StrokeTrajectory
-from .trim import TrimAnalysis, analyse
+from ..flight import defaults
+from ..flight.control import StrokeController
+from ..flight.orbit import CompiledBodyDynamics, orbit_states, retract, rotation
+from ..flight.stroke import StrokeTrajectory
+from ..flight.trim import TrimAnalysis, analyse
 
 _CACHE: dict[str, TrimAnalysis] = {}
 

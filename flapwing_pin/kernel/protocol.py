@@ -1,0 +1,56 @@
+"""How the parts of a run describe themselves to the compiled loop, without importing Numba.
+
+A trajectory the kernel can follow returns a :class:`TrajectoryTable` from
+``Trajectory.kernel_table()`` (``None``: Python code, the NumPy path runs it). The loop reads
+either the sinusoid ``q_d = o + A sin(ω t + φ)`` or Icarus's stroke law (eq. F1), whose
+parameters change at update times: for that law the table also gives the window of every update
+interval. A supervisor (outer loop) that acts only at those update times says so with
+``acts_at_updates = True`` and is then called there by the compiled loop too.
+
+The stroke law's layout is defined here once: the names of its parameters (the flight package
+builds :class:`~flapwing_pin.flight.stroke.StrokeParameters` from them) and the sizes the
+kernel's buffers use.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+TRAJ_SINE, TRAJ_STROKE = 0, 1
+
+#: The stroke parameters of eq. F1, in the order of every parameter vector.
+STROKE_PARAMETERS = ("amplitude", "bias", "sweep", "twist", "sweep_diff", "twist_diff",
+                     "pronation", "pronation_diff", "elevator")
+N_PARAMETERS = len(STROKE_PARAMETERS)
+#: A window of the stroke law: ``(f, N f, j, P0, P1, P2)``.
+LAW_SIZE = 3 + 3 * N_PARAMETERS
+#: The joints a stroke moves as the kernel indexes them: θ1, θ3, θ4, θ5, θ6 and the elevator.
+N_STROKE_JOINTS = 6
+
+
+@dataclass(frozen=True)
+class TrajectoryTable:
+    """A trajectory as the compiled loop reads it.
+
+    ``rows`` (3 × n) are the sinusoid's offsets, amplitudes and phases [rad] at ``omega``
+    [rad/s] (a constant reference has zero amplitudes). A stroke law (``kind = TRAJ_STROKE``)
+    gives instead ``stroke``: the window of update interval 0, the home pose and the stroke
+    joints' indices (``LAW_SIZE + n + N_STROKE_JOINTS``); ``window(j)`` the window of interval
+    ``j`` (``LAW_SIZE``), which the loop installs before the step holding that interval's start;
+    ``update_period`` the intervals' length [s].
+    """
+
+    kind: int
+    rows: np.ndarray
+    omega: float = 0.0
+    stroke: np.ndarray | None = None
+    window: Callable[[int], np.ndarray] | None = None
+    update_period: float | None = None
+
+    @classmethod
+    def sinusoid(cls, offsets, amplitudes, phases, omega: float) -> TrajectoryTable:
+        """The table of ``q_d = o + A sin(ω t + φ)``."""
+        return cls(TRAJ_SINE, np.array([offsets, amplitudes, phases], dtype=float), float(omega))

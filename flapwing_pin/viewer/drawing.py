@@ -1,0 +1,217 @@
+"""What the viewer draws, as meshcat objects and poses: shared by live runs, replays and exports.
+
+Pure drawing, no server connection: :class:`~.viewer.Viewer` sends what these functions make,
+and both its live side (:mod:`.live`) and its replay and HTML export draw with them.
+
+Scene layout (meshcat paths under ``/meshcat``)::
+
+    flapwing                         the root (ROOT); for a floating base it is shifted by
+                                     −p_body so that the camera, which looks at the origin,
+                                     follows the body
+    flapwing/robot/<visual>          one node per URDF visual (box, cylinder, sphere)
+    flapwing/frames/dh/<frame>       DH frames as triads (hidden unless show_frames(True))
+    flapwing/frames/ac/<frame>       aerodynamic centres as triads
+    flapwing/forces/lift/<section>   lift arrows (blue), one per section with area > 0
+    flapwing/forces/drag/<section>   drag arrows (red), at the same scale [m/N] as lift
+    flapwing/traces/<chain>          wing-tip traces; FLIGHT_PATH for a floating body
+    flapwing/world/axes              world axes (x magenta, y brown, z black)
+    flapwing/world/grid              a horizontal grid under a floating body
+    flapwing/hud                     the live page's legend and time readout (:mod:`.overlay`)
+
+Arrows and triads are drawn over everything else (no depth test, drawn last: ``ON_TOP``), so
+neither the translucent wing panels nor the links hide them. An arrow is a unit arrow along y
+(:func:`arrow_parts`) placed and stretched by :func:`arrow_pose`.
+"""
+
+from __future__ import annotations
+
+import math
+from html import escape as html_escape
+
+import meshcat.geometry as mg
+import meshcat.transformations as mtf
+import numpy as np
+
+from .overlay import DRAG_COLOR, LIFT_COLOR, PATH_COLOR, TRACE_COLOR
+
+ROOT = "flapwing"
+ARROW_FRACTION = 0.4  # length of the longest arrow (lift or drag), per scene size
+FRAME_FRACTION = 0.08  # triad length per scene size
+AXES_FRACTION = 0.25  # world-axes length per scene size
+ON_TOP = 10  # three.js renderOrder of arrows and triads: drawn after the panels
+TRACE_PERIOD = 0.1  # [s] of wall time between two updates of a live or played wing-tip trace
+GRID_HALF_WIDTH = 3.0  # [m] of a live run's grid, per scene size (moved under the body)
+FLIGHT_PATH = "flight_path"  # trace name of a floating body's path
+MAX_TRACE_POINTS = 2000  # points of a drawn wing-tip trace
+ARROW_KINDS = (("lift", LIFT_COLOR), ("drag", DRAG_COLOR))  # force name and its arrow colour
+
+
+def automatic_force_scale(size: float, *vectors) -> float:
+    """Return the arrows' one scale [m/N] for forces ``vectors`` (shapes ``(..., 3)``) [N].
+
+    The longest vector is ``ARROW_FRACTION`` × ``size`` [m] long; 0 when every one is zero.
+    """
+    largest = max((float(np.linalg.norm(v, axis=-1).max()) for v in vectors if np.size(v)),
+                  default=0.0)
+    return ARROW_FRACTION * size / largest if largest > 0 else 0.0
+
+
+def plain_title(model_name: str, experiment_name, speed: float | None = None) -> str:
+    """The title of a replay or live run, as plain text (escape it for HTML)."""
+    title = str(model_name) + (f" · {experiment_name}" if experiment_name else " replay")
+    return title if speed is None else title + f" · {speed:g}×"
+
+
+def page_title(model_name: str, experiment_name, speed: float) -> str:
+    """The HTML title of a replay.
+
+    Names come from result and data files: they are escaped, so a shared result cannot carry
+    markup or a script into the page.
+    """
+    return html_escape(plain_title(model_name, experiment_name, speed))
+
+
+class _OnTop:
+    """A meshcat object drawn after the others (three.js ``renderOrder``).
+
+    meshcat's ``set_property`` lower-cases property names, so ``renderOrder`` has to travel in
+    the object itself. With its material's depth test off, nothing hides the object.
+    """
+
+    def lower(self):
+        data = super().lower()
+        data["object"]["renderOrder"] = ON_TOP
+        return data
+
+
+class OnTopMesh(_OnTop, mg.Mesh):
+    """A mesh drawn over everything else (its material should have ``depthTest=False``)."""
+
+
+class OnTopLineSegments(_OnTop, mg.LineSegments):
+    """Line segments drawn over everything else."""
+
+
+def _on_top_lines(points: np.ndarray, colors: np.ndarray) -> mg.LineSegments:
+    """Line segments (pairs of rows of ``points``) with per-vertex colours, never hidden."""
+    material = mg.LineBasicMaterial(vertexColors=True, depthTest=False, transparent=True)
+    return OnTopLineSegments(mg.PointsGeometry(np.asarray(points, np.float32).T,
+                                               color=np.asarray(colors, np.float32).T), material)
+
+
+def _rgb(color: int) -> list:
+    return [((color >> 16) & 255) / 255, ((color >> 8) & 255) / 255, (color & 255) / 255]
+
+
+def triad(scale: float, colors=(0xFF0000, 0x00B000, 0x0060FF)) -> mg.LineSegments:
+    """Three axes of length ``scale`` [m], coloured ``colors`` (x, y, z), drawn over panels."""
+    points = np.zeros((6, 3))
+    for axis in range(3):
+        points[2 * axis + 1, axis] = scale
+    return _on_top_lines(points, np.repeat([_rgb(c) for c in colors], 2, axis=0))
+
+
+def grid_lines(center, half_width: float, spacing: float, z: float) -> mg.LineSegments:
+    """A horizontal square grid at height ``z`` [m] around ``center`` (x, y) [m]."""
+    count = max(1, int(math.ceil(half_width / spacing)))
+    ticks = np.arange(-count, count + 1) * spacing
+    cx, cy = (round(float(c) / spacing) * spacing for c in center[:2])
+    low, high = -count * spacing, count * spacing
+    points = []
+    for tick in ticks:
+        points += [[cx + tick, cy + low, z], [cx + tick, cy + high, z],
+                   [cx + low, cy + tick, z], [cx + high, cy + tick, z]]
+    line = mg.LineBasicMaterial(color=0x6E6E6E, transparent=True, opacity=0.6)
+    return mg.LineSegments(mg.PointsGeometry(np.asarray(points, np.float32).T), line)
+
+
+def grid_spacing(size: float) -> float:
+    """Return a round grid spacing [m] (1, 2 or 5 × 10^k) near half the scene ``size`` [m]."""
+    target = max(0.5 * size, 1e-3)
+    decade = 10.0 ** math.floor(math.log10(target))
+    return min((m * decade for m in (1.0, 2.0, 5.0, 10.0)), key=lambda x: abs(x - target))
+
+
+def arrow_parts(size: float, color: int) -> list:
+    """The parts of a unit arrow along y, for a scene of ``size`` [m], coloured ``color``.
+
+    Returns ``[(part, geometry, material, transform), ...]``: a shaft and a head, with their
+    4×4 pose in the arrow's node. Each arrow draws them as :class:`OnTopMesh` objects of its
+    own, sharing the geometries and the material. Translucent objects are drawn after opaque
+    ones, in renderOrder: with their depth test off, the arrows come out over the translucent
+    wing panels.
+    """
+    radius = 0.006 * size
+    shaft = mg.Cylinder(0.8, radius)
+    head = mg.Cylinder(0.2, radiusTop=0.0, radiusBottom=2.5 * radius)
+    material = mg.MeshLambertMaterial(color=color, transparent=True, depthTest=False)
+    return [(part, geometry, material, mtf.translation_matrix([0.0, offset, 0.0]))
+            for part, geometry, offset in (("shaft", shaft, 0.4), ("head", head, 0.9))]
+
+
+def trace_line(chain: str, points) -> mg.Line:
+    """The line of trace ``chain`` through ``points`` ``(K, 3)`` [m] (one point is doubled).
+
+    The flight path (``FLIGHT_PATH``) has its own colour; wing-tip traces share one.
+    """
+    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    if points.shape[0] < 2:
+        points = np.repeat(points[:1], 2, axis=0)
+    color = PATH_COLOR if chain == FLIGHT_PATH else TRACE_COLOR
+    return mg.Line(mg.PointsGeometry(points.T), mg.LineBasicMaterial(color=color))
+
+
+def quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
+    """The unit quaternion ``(w, x, y, z)`` of the 3×3 ``rotation``."""
+    pose = np.eye(4)
+    pose[:3, :3] = rotation
+    return mtf.quaternion_from_matrix(pose)
+
+
+def _rotation_y_to(direction: np.ndarray) -> np.ndarray:
+    """Return the smallest rotation taking the y axis to the unit vector ``direction``."""
+    y = np.array([0.0, 1.0, 0.0])
+    axis = np.cross(y, direction)
+    s, c = np.linalg.norm(axis), float(np.dot(y, direction))
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = axis / s
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + s * kx + (1.0 - c) * kx @ kx
+
+
+def arrow_pose(origin: np.ndarray, vector: np.ndarray):
+    """Place a unit arrow along y from ``origin`` to ``origin + vector``.
+
+    Returns ``(position, rotation, length)``: the arrow's pose and its scale along y.
+    """
+    length = float(np.linalg.norm(vector))
+    rotation = _rotation_y_to(vector / length) if length > 0 else np.eye(3)
+    # A zero scale makes a singular matrix; a micrometre-long arrow is invisible all the same.
+    return np.asarray(origin, float), rotation, max(length, 1e-6)
+
+
+__all__ = [
+    "ARROW_FRACTION",
+    "ARROW_KINDS",
+    "AXES_FRACTION",
+    "FLIGHT_PATH",
+    "FRAME_FRACTION",
+    "GRID_HALF_WIDTH",
+    "MAX_TRACE_POINTS",
+    "ON_TOP",
+    "ROOT",
+    "TRACE_PERIOD",
+    "OnTopLineSegments",
+    "OnTopMesh",
+    "arrow_parts",
+    "arrow_pose",
+    "automatic_force_scale",
+    "grid_lines",
+    "grid_spacing",
+    "page_title",
+    "plain_title",
+    "quaternion_wxyz",
+    "trace_line",
+    "triad",
+]
