@@ -212,12 +212,14 @@ def cmd_run(args) -> int:
         with live_viewer(cfg.prototype, force_scale=args.force_scale,
                          wait_for_browser=not args.no_wait) as viewer:
             run = run_experiment(cfg, out_dir=out, progress=not args.quiet, html=args.html,
+                                 figures=not args.no_figures,
                                  refine_start=args.refine_start, observer=viewer,
                                  speed=args.speed)
             print(f"streamed {viewer.frames_shown} frames at {args.speed:g}x; the viewer "
                   f"closes now")
     else:
         run = run_experiment(cfg, out_dir=out, progress=not args.quiet, html=args.html,
+                             figures=not args.no_figures,
                              refine_start=args.refine_start)
     print(_summary_table([(run.name, run.metrics)]))
     override = run.result.config.get("area_override")
@@ -400,6 +402,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a setting, e.g. controller.GOmega=100 (repeatable)")
     p.add_argument("--html", action="store_true", help="also export animation.html")
+    p.add_argument("--no-figures", action="store_true",
+                   help="write the result and metrics only, no figures")
     p.add_argument("--dry-run", action="store_true",
                    help="validate and print the resolved configuration; run nothing")
     p.add_argument("--refine-start", action="store_true",
