@@ -1,6 +1,6 @@
 """Write docs/configuration.md: every key of the experiment, prototype and sweep schemas.
 
-Generated from the schema dataclasses (flapwing_pin/sim/config.py, flapwing_pin/spec.py,
+Generated from the schema dataclasses (flapwing_pin/experiment/config.py, flapwing_pin/spec.py,
 flapwing_pin/sweep.py), so the reference is never written twice; tests/test_docs_schema.py
 checks that the page is current.
 
