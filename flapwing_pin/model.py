@@ -307,6 +307,19 @@ class RobotModel:
             q[self._nb_q :] = self.spec.home_vector()
         return q
 
+    def first_outside_limits(self, joints, margin: float = 1e-9) -> int | None:
+        """The index of the first of ``joints`` (n,) [rad] beyond its limits by ``margin``."""
+        joints = np.asarray(joints, dtype=float)
+        outside = ((joints < self.lower_limits - margin)
+                   | (joints > self.upper_limits + margin))
+        return int(np.flatnonzero(outside)[0]) if outside.any() else None
+
+    def outside_limits_message(self, j: int, value: float) -> str:
+        """``joint <name> = <value> deg, outside its limits [<low>, <high>] deg``."""
+        return (f"joint {self.joint_names[j]} = {math.degrees(value):.4g} deg, outside its "
+                f"limits [{math.degrees(self.lower_limits[j]):.4g}, "
+                f"{math.degrees(self.upper_limits[j]):.4g}] deg")
+
     def random_configuration(self, rng: np.random.Generator, box: float = 1.0) -> np.ndarray:
         """A configuration with joint angles uniform within their limits.
 

@@ -388,11 +388,7 @@ def _check_initial_pose(model, q0) -> None:
     """An initial pose outside the joint limits is bad input, not a divergence."""
     q = model.neutral() if q0 is None else np.asarray(q0, dtype=float)
     joints = q[-model.n_joints:]
-    outside = (joints < model.lower_limits - 1e-9) | (joints > model.upper_limits + 1e-9)
-    if outside.any():
-        j = int(np.flatnonzero(outside)[0])
-        raise FlapwingValueError(
-            f"the initial pose puts joint {model.joint_names[j]} at "
-            f"{math.degrees(joints[j]):.4g} deg, outside its limits "
-            f"[{math.degrees(model.lower_limits[j]):.4g}, "
-            f"{math.degrees(model.upper_limits[j]):.4g}] deg (simulation.q0_deg)")
+    j = model.first_outside_limits(joints)
+    if j is not None:
+        raise FlapwingValueError(f"the initial pose: {model.outside_limits_message(j, joints[j])}"
+                                 " (simulation.q0_deg)")

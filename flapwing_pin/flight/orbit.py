@@ -28,6 +28,7 @@ from scipy.optimize import least_squares
 
 from ..errors import FlapwingValueError
 from ..sim.integrators import get_integrator
+from .loads import body_pose
 from .stroke import PARAMETER_NAMES, StrokeParameters, StrokeTrajectory
 
 #: Names of the 12 chart coordinates.
@@ -196,9 +197,8 @@ class CompiledBodyDynamics(BodyDynamics):
 def body_state(pitch: float = 0.0, velocity=(0.0, 0.0, 0.0), rate=(0.0, 0.0, 0.0),
                position=(0.0, 0.0, 0.0)) -> np.ndarray:
     """A body state (13,) pitched by ``pitch`` [rad, nose up], twist in body axes."""
-    half = -0.5 * pitch
-    return np.array([*position, 0.0, math.sin(half), 0.0, math.cos(half), *velocity, *rate],
-                    dtype=float)
+    return np.concatenate([body_pose(pitch, position), np.asarray(velocity, dtype=float),
+                           np.asarray(rate, dtype=float)])
 
 
 @dataclass(frozen=True)

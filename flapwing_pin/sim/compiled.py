@@ -267,9 +267,7 @@ class CompiledLoop:
             bound = self.sim.settings.velocity_bound
             return f"|q̇| = {value:.4g} rad/s exceeded the velocity bound {bound}"
         if code == loop.JOINT_LIMIT:
-            return (f"joint {model.joint_names[where]} = {math.degrees(value):.4g} deg "
-                    f"left its limits [{math.degrees(model.lower_limits[where]):.4g}, "
-                    f"{math.degrees(model.upper_limits[where]):.4g}] deg")
+            return model.outside_limits_message(where, value)
         if code == loop.SINGULAR_MASS:
             return "a mass matrix is not positive definite"
         return "the Rosenbrock matrix W is singular"

@@ -338,13 +338,9 @@ class Simulation:
             return f"|q̇| = {speed:.4g} rad/s exceeded the velocity bound {bound}"
         if self.settings.stop_at_joint_limits:
             joints = q[self._nq - self.model.n_joints :]
-            low = joints < self.model.lower_limits - 1e-9
-            high = joints > self.model.upper_limits + 1e-9
-            if low.any() or high.any():
-                j = int(np.flatnonzero(low | high)[0])
-                return (f"joint {self.model.joint_names[j]} = {math.degrees(joints[j]):.4g} deg "
-                        f"left its limits [{math.degrees(self.model.lower_limits[j]):.4g}, "
-                        f"{math.degrees(self.model.upper_limits[j]):.4g}] deg")
+            j = self.model.first_outside_limits(joints)
+            if j is not None:
+                return self.model.outside_limits_message(j, joints[j])
         return ""
 
     def run(self, progress=None, observer=None, speed=None,
