@@ -1,13 +1,12 @@
 """An experiment's ``[flight]`` table turned into a closed loop about Icarus's trim orbit.
 
-:func:`prepare_flight` computes (or reuses, within the process) the trim analysis of the
+:func:`prepare_flight` computes (or reads from the user's cache) the trim analysis of the
 experiment's airspeed and truth, and returns the stroke law, the initial state off the orbit
 and the outer loop the simulation runs (see docs/icarus.md, e9).
 """
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 
@@ -18,9 +17,8 @@ from ..flight import defaults
 from ..flight.control import StrokeController
 from ..flight.orbit import CompiledBodyDynamics, orbit_states, retract, rotation
 from ..flight.stroke import StrokeTrajectory
-from ..flight.trim import TrimAnalysis, analyse
-
-_CACHE: dict[str, TrimAnalysis] = {}
+from ..flight.trim import TrimAnalysis
+from ..flight.trim_cache import cached_analyse
 
 
 @dataclass
@@ -49,17 +47,16 @@ def trim_for(model, sections, coefficients, airspeed: float, frequency: float, r
              updates: int = defaults.UPDATES_PER_STROKE,
              speed_reference: str = defaults.SPEED_REFERENCE,
              gust_lengths=None) -> TrimAnalysis:
-    """:func:`~.trim.analyse`, computed once per process for the same arguments."""
-    key = json.dumps([model.describe(), [(s.name, s.area, s.ac) for s in sections], airspeed,
-                      frequency, coefficients.describe(), rho, list(weights), input_weight,
-                      updates, speed_reference, gust_lengths], default=str)
-    if key not in _CACHE:
-        _CACHE[key] = analyse(model, airspeed=airspeed, frequency=frequency,
-                              coefficients=coefficients, rho=rho, sections=sections,
-                              state_weights=weights, input_weight=input_weight,
-                              updates=updates, speed_reference=speed_reference,
-                              gust_lengths=gust_lengths)
-    return _CACHE[key]
+    """:func:`~flapwing_pin.flight.trim.analyse`, computed once for the same inputs and code.
+
+    The analysis is kept in the user's cache folder (:mod:`flapwing_pin.flight.trim_cache`),
+    so every process after the first reads it instead of computing it.
+    """
+    return cached_analyse(model, sections=sections, coefficients=coefficients,
+                          airspeed=airspeed, frequency=frequency, rho=rho,
+                          state_weights=tuple(weights), input_weight=input_weight,
+                          updates=updates, speed_reference=speed_reference,
+                          gust_lengths=None if gust_lengths is None else tuple(gust_lengths))
 
 
 def prepare_flight(flight, model, aero, coefficients, dt: float) -> FlightSetup:
