@@ -1,20 +1,22 @@
 """Bad input through the command line: exit 2, one short message, no traceback, nothing written.
 
 Every case runs ``flapwing`` through ``cli.main(argv)`` in this process (a few also in a
-process of their own, as a user would); each names what its message must say, and a message
-refusing a ``--set`` key names it. Also here: the schema test in the spirit of
-python-control's ``kwargs_test.py`` (every key of every schema is read by
+process of their own, as a user would, and so does an internal error's exit 3); each names what
+its message must say, and a message refusing a ``--set`` key names it. Also here: the schema
+test in the spirit of python-control's ``kwargs_test.py`` (every key of every schema is read by
 ``build_simulation``, every unknown key at every level is refused), the ``flapwing show``
 round trip, and library-level type errors.
 """
 
 import dataclasses
 import json
+import logging
 import math
 import os
 import re
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -269,33 +271,68 @@ def test_bad_input_in_its_own_process_exits_2(index, tmp_path):
     assert not problems, f"{name}: {', '.join(problems)}: {proc.stderr.strip()[-300:]}"
 
 
+def _crash_log(err: str, folder: Path) -> str:
+    """The log file an internal error's message names (in ``folder``), read."""
+    match = re.search(r"the traceback is in (\S+)\)", err)
+    assert match, err
+    log = Path(match.group(1))
+    assert log.parent == folder, log
+    return log.read_text(encoding="utf-8")
+
+
 def test_an_internal_error_exits_3_with_its_traceback_in_a_log(tmp_path, monkeypatch, capsys):
     from flapwing_pin import cli
 
     def broken(args):
         raise RuntimeError("boom")
 
-    parser = cli.build_parser()
-    monkeypatch.setattr(cli, "build_parser", lambda: parser)
-    for action in parser._subparsers._group_actions[0].choices.values():
-        action.set_defaults(func=broken)
-    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    # `flapwing list` runs cli.cmd_list: main builds its parser anew, with this one.
+    monkeypatch.setattr(cli, "cmd_list", broken)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     assert cli.main(["list"]) == 3
     err = capsys.readouterr().err
-    match = re.search(r"traceback is in (\S+)\)", err)
-    assert "internal error: RuntimeError: boom" in err and match
-    log = Path(match.group(1)).read_text(encoding="utf-8")
+    assert "internal error: RuntimeError: boom" in err and len(err.strip().splitlines()) == 1
+    log = _crash_log(err, tmp_path)
     assert "Traceback" in log and "RuntimeError: boom" in log
 
 
-def test_info_reads_a_copy_of_a_shipped_urdf(tmp_path):
+@pytest.mark.subprocess
+def test_an_internal_error_in_its_own_process_exits_3(tmp_path):
+    """The same as a process shows it: exit status 3, one line, the traceback in a log."""
+    code = ("import sys\n"
+            "from flapwing_pin import cli\n"
+            "def broken(args):\n"
+            "    raise RuntimeError('boom')\n"
+            "cli.cmd_list = broken\n"
+            "sys.argv = ['flapwing', 'list']\n"
+            "sys.exit(cli.main(['list']))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, env=dict(os.environ, PYTHONPATH=str(ROOT),
+                                                TMPDIR=str(tmp_path)))
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stderr.startswith("internal error: RuntimeError: boom")
+    assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+    log = _crash_log(proc.stderr, tmp_path)
+    assert log.startswith("flapwing list\n") and "RuntimeError: boom" in log
+
+
+# Warnings a process prints on its standard error (Python's default filters hide the rest).
+HIDDEN_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
+
+
+def test_info_reads_a_copy_of_a_shipped_urdf(tmp_path, capfd, caplog, recwarn):
+    from flapwing_pin.cli import main as cli_main
+
     copy = tmp_path / "copy.urdf"
     copy.write_text(URDF, encoding="utf-8")
-    proc = subprocess.run([sys.executable, "-m", "flapwing_pin.cli", "info", str(copy)],
-                          capture_output=True, text=True, timeout=120,
-                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    assert proc.returncode == 0, proc.stderr
-    assert "M(q)" in proc.stdout and proc.stderr == ""
+    with caplog.at_level(logging.WARNING):
+        code = cli_main(["info", str(copy)])
+    out, err = capfd.readouterr()
+    assert code == 0, err
+    # Nothing on standard error: no message, no log record, no warning a process would show.
+    assert "M(q)" in out and err == ""
+    assert not caplog.records, caplog.text
+    assert not [w for w in recwarn if not issubclass(w.category, HIDDEN_WARNINGS)]
 
 
 def test_library_type_errors_are_flapwing_errors():
@@ -393,6 +430,7 @@ def _fingerprint(sim) -> str:
     return json.dumps([description, extra], sort_keys=True, default=str)
 
 
+@pytest.mark.slow  # about 150 simulations built
 def test_every_schema_key_is_read_by_build_simulation():
     """Changing any one key (to another valid value) changes the loop that is built."""
     unread, checked = [], set()
@@ -437,14 +475,14 @@ def test_schema_rows_document_every_key():
     assert default_of(ExperimentConfig, "prototype") is dataclasses.MISSING
 
 
-def test_show_output_runs_the_same_case_bit_for_bit(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "flapwing_pin.cli", "show", "e3", "--set",
-                           "simulation.duration=0.05", "--set", "noise={q_std=1e-5, seed=2}"],
-                          capture_output=True, text=True, timeout=120,
-                          env=dict(os.environ, PYTHONPATH=str(ROOT)), check=True)
+def test_show_output_runs_the_same_case_bit_for_bit(tmp_path, capsys):
+    from flapwing_pin.cli import main as cli_main
+
+    overrides = ["simulation.duration=0.05", "noise={q_std=1e-5, seed=2}"]
+    assert cli_main(["show", "e3", "--set", overrides[0], "--set", overrides[1]]) == 0
     shown = tmp_path / "shown.toml"
-    shown.write_text(proc.stdout, encoding="utf-8")
-    original = load_experiment("e3", ["simulation.duration=0.05", "noise={q_std=1e-5, seed=2}"])
+    shown.write_text(capsys.readouterr().out, encoding="utf-8")
+    original = load_experiment("e3", overrides)
     again = load_experiment(shown)
     assert as_dict(again) == as_dict(original)
     a, b = build_simulation(original).run(), build_simulation(again).run()

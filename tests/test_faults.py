@@ -3,16 +3,19 @@
 The writers are killed with SIGKILL at chosen points through the store's test hook
 (``FLAPWING_TEST_EVENTS`` records each step, ``FLAPWING_TEST_PAUSE`` holds the writer there), and
 the folder is then read as a user would: it holds the complete earlier result or the complete
-new one, never a mix, and no temporary file.
+new one, never a mix, and no temporary file. Those writers are processes of their own (marked
+``subprocess``); every other command runs through ``cli.main(argv)`` in this process.
 """
 
 import json
+import logging
 import math
 import os
 import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +23,7 @@ import pytest
 
 import flapwing_pin as fp
 from flapwing_pin.aero import BasisCoefficients, QuasiSteadyAero, Wind
+from flapwing_pin.cli import main as cli_main
 from flapwing_pin.controllers import ComputedTorque
 from flapwing_pin.sim import (
     Plant,
@@ -36,14 +40,42 @@ ROOT = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 
 
-def _cli(*argv, env=None, cwd=None, timeout=600):
-    return subprocess.run([sys.executable, "-m", "flapwing_pin.cli", *argv], capture_output=True,
-                          text=True, env=env or ENV, cwd=cwd, timeout=timeout)
+# Warnings a process prints on its standard error (Python's default filters hide the rest).
+HIDDEN_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
+
+
+@pytest.fixture
+def flapwing(capfd, caplog):
+    """``flapwing(*argv)``: the command line in this process; ``(exit status, stdout, stderr)``.
+
+    ``stderr`` holds what a process's would: what the command printed, the log records at the
+    level the command line sets (errors only with ``--quiet``) and the warnings shown. A usage
+    error (argparse's ``SystemExit``) gives its exit status.
+    """
+    def run(*argv):
+        argv = [str(a) for a in argv]
+        level = logging.ERROR if "--quiet" in argv else logging.WARNING
+        capfd.readouterr()
+        with caplog.at_level(level), warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            caplog.clear()
+            try:
+                code = cli_main(argv)
+            except SystemExit as exit_:
+                code = 0 if exit_.code is None else exit_.code
+            logged = [f"{r.levelname} {r.name}: {r.getMessage()}\n" for r in caplog.records]
+        out, err = capfd.readouterr()
+        shown = [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n"
+                 for w in caught if not issubclass(w.category, HIDDEN_WARNINGS)]
+        return code, out, err + "".join(logged + shown)
+
+    return run
 
 
 def _run(out: Path, duration: float):
-    proc = _cli("run", "e3", "--duration", str(duration), "--out", str(out), "--quiet")
-    assert proc.returncode == 0, proc.stderr
+    """``flapwing run e3`` into ``out`` in this process: the result and metrics only."""
+    assert cli_main(["run", "e3", "--duration", str(duration), "--out", str(out), "--quiet",
+                     "--no-figures"]) == 0
     return SimulationResult.load(out)
 
 
@@ -58,6 +90,7 @@ KILL_POINTS = ["wrote metrics.json", "wrote result.npz",
                "removed the earlier result"]
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("event", KILL_POINTS)
 def test_a_writer_killed_at_any_point_leaves_the_old_or_the_new_result(tmp_path, event):
     out = tmp_path / "run"
@@ -67,7 +100,8 @@ def test_a_writer_killed_at_any_point_leaves_the_old_or_the_new_result(tmp_path,
     env = dict(ENV, FLAPWING_TEST_EVENTS=str(events), FLAPWING_TEST_PAUSE="60",
                FLAPWING_TEST_PAUSE_AT=pause_at)
     writer = subprocess.Popen([sys.executable, "-m", "flapwing_pin.cli", "run", "e3",
-                               "--duration", "0.1", "--out", str(out), "--quiet"], env=env,
+                               "--duration", "0.1", "--out", str(out), "--quiet",
+                               "--no-figures"], env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 300
@@ -90,7 +124,7 @@ def test_a_writer_killed_at_any_point_leaves_the_old_or_the_new_result(tmp_path,
         assert not [n for n in names if n.startswith(".")], names
         result = SimulationResult.load(out)  # complete and intact, or this raises
         assert result.t[-1] in (pytest.approx(0.05), pytest.approx(0.1))
-        if result.t[-1] == pytest.approx(0.05):  # the earlier one: its own figures only
+        if result.t[-1] == pytest.approx(0.05):  # the earlier one, with its own record
             assert json.loads((out / RESULT_JSON).read_text())["config"]["settings"][
                 "duration"] == 0.05
     else:  # killed between the two renames of the fallback: the next reader restores it
@@ -100,73 +134,84 @@ def test_a_writer_killed_at_any_point_leaves_the_old_or_the_new_result(tmp_path,
     assert _hidden_siblings(out) == []
 
 
-def test_a_rerun_that_is_refused_leaves_the_earlier_result(tmp_path):
+def test_a_rerun_that_is_refused_leaves_the_earlier_result(tmp_path, flapwing):
     out = tmp_path / "run"
     _run(out, 0.05)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    proc = _cli("run", "e3", "--duration", "0.1", "--out", str(out), "--set",
-                "title=1979-05-27")
-    assert proc.returncode == 2 and "title" in proc.stderr
+    code, _, err = flapwing("run", "e3", "--duration", "0.1", "--out", out, "--set",
+                            "title=1979-05-27")
+    assert code == 2 and "title" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
-def test_a_new_run_replaces_the_earlier_figures_and_animation(tmp_path):
+@pytest.mark.subprocess  # --html exports through a meshcat server process
+def test_a_new_run_replaces_the_earlier_figures_and_animation(tmp_path, flapwing):
     out = tmp_path / "run"
-    proc = _cli("run", "e3", "--duration", "0.05", "--out", str(out), "--quiet", "--html")
-    assert proc.returncode == 0, proc.stderr
-    assert (out / "animation.html").is_file()
-    _run(out, 0.05)
-    assert not (out / "animation.html").exists()
+    code, _, err = flapwing("run", "e3", "--duration", "0.05", "--out", out, "--quiet",
+                            "--html")
+    assert code == 0, err
+    assert (out / "animation.html").is_file() and list(out.glob("*.png"))
+    _run(out, 0.05)  # no figures
+    assert not (out / "animation.html").exists() and not list(out.glob("*.png"))
     manifest = json.loads((out / RESULT_JSON).read_text())["files"]
     assert set(manifest) == {p.name for p in out.iterdir()} - {RESULT_JSON}
 
 
-def test_a_folder_of_other_files_is_never_replaced(tmp_path):
+def test_a_folder_of_other_files_is_never_replaced(tmp_path, flapwing):
     (tmp_path / "notes.txt").write_text("mine")
-    proc = _cli("run", "e3", "--duration", "0.05", "--out", str(tmp_path))
-    assert proc.returncode == 2 and "not a flapwing_pin result" in proc.stderr
+    code, _, err = flapwing("run", "e3", "--duration", "0.05", "--out", tmp_path)
+    assert code == 2 and "not a flapwing_pin result" in err
     assert (tmp_path / "notes.txt").read_text() == "mine"
 
 
 # -- damaged results -------------------------------------------------------------------------
 
-def _damage(folder: Path, how: str) -> None:
+def _damage(folder: Path, how: str) -> str:
+    """Damage the result in ``folder``; return the message its refusal must give."""
     npz, meta = folder / RESULT_NPZ, folder / RESULT_JSON
+    listed = json.loads(meta.read_text())["files"][RESULT_NPZ]["size"]
+    cut = (f"{folder}: {RESULT_NPZ} has {{}} bytes, the manifest {listed}: the file was cut "
+           "or replaced")
     if how == "truncated":
-        npz.write_bytes(npz.read_bytes()[: npz.stat().st_size // 2])
-    elif how == "zero bytes":
+        npz.write_bytes(npz.read_bytes()[: listed // 2])
+        return cut.format(listed // 2)
+    if how == "zero bytes":
         npz.write_bytes(b"")
-    elif how == "bit flipped":
+        return cut.format(0)
+    if how == "bit flipped":  # the same size: only the checksum tells
         data = bytearray(npz.read_bytes())
         data[len(data) // 2] ^= 0x10
         npz.write_bytes(bytes(data))
-    elif how == "no config":
+        return f"{folder}: {RESULT_NPZ} differs from the file the run wrote (SHA-256 mismatch)"
+    if how == "no config":
         record = json.loads(meta.read_text())
         del record["config"]
         meta.write_text(json.dumps(record))
-    elif how == "another run's series":
-        other = folder.parent / "larus"
-        proc = _cli("run", "e4", "--duration", "0.05", "--out", str(other), "--quiet")
-        assert proc.returncode == 0, proc.stderr
-        npz.write_bytes((other / RESULT_NPZ).read_bytes())
+        return f"{meta} has no valid 'config'"
+    assert how == "another run's series", how
+    other = folder.parent / "larus"
+    assert cli_main(["run", "e4", "--duration", "0.05", "--out", str(other), "--quiet",
+                     "--no-figures"]) == 0
+    npz.write_bytes((other / RESULT_NPZ).read_bytes())
+    assert npz.stat().st_size != listed, "the other run's series has the same size"
+    return cut.format(npz.stat().st_size)
 
 
 @pytest.mark.parametrize("how", ["truncated", "zero bytes", "bit flipped", "no config",
                                  "another run's series"])
 @pytest.mark.parametrize("verb", ["export-html", "play"])
-def test_a_damaged_result_is_refused_with_what_is_wrong(tmp_path, how, verb):
+def test_a_damaged_result_is_refused_with_what_is_wrong(tmp_path, how, verb, flapwing):
     out = tmp_path / "run"
     _run(out, 0.05)
-    _damage(out, how)
-    argv = [verb, str(out)] + (["-o", str(tmp_path / "a.html")] if verb == "export-html"
-                               else ["--speed", "100"])
-    proc = _cli(*argv, timeout=120)
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in proc.stderr
-    expected = {"truncated": "bytes", "zero bytes": "bytes", "bit flipped": "SHA-256",
-                "no config": "'config'", "another run's series": "bytes"}[how]
-    assert expected in lines[0] or "SHA-256" in lines[0], lines[0]
+    expected = _damage(out, how)
+    argv = [verb, out] + (["-o", tmp_path / "a.html"] if verb == "export-html"
+                          else ["--speed", "100"])
+    code, _, err = flapwing(*argv)
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
+    # The file that is damaged, and what is wrong with it: nothing else passes.
+    assert lines[0] == f"error: {expected}", lines[0]
     assert not (tmp_path / "a.html").exists()
 
 
@@ -182,31 +227,40 @@ def _loop(wind, backend="compiled", integrator="ros34pw2", duration=0.3):
                       thesis_flapping(4), settings)
 
 
-def _nan_after(t):
-    return (0.0, -5.0, 0.0) if t < 0.1 else (math.nan, -5.0, 0.0)
+def _nan_after(at):
+    return lambda t: (0.0, -5.0, 0.0) if t < at else (math.nan, -5.0, 0.0)
 
 
-def _raise_after(t):
-    if t >= 0.1:
-        raise RuntimeError("sensor lost")
-    return (0.0, -5.0, 0.0)
+def _raise_after(at):
+    def wind(t):
+        if t >= at:
+            raise RuntimeError("sensor lost")
+        return (0.0, -5.0, 0.0)
+
+    return wind
 
 
-def _interrupt_after(t):
-    if t >= 0.1:
-        raise KeyboardInterrupt
-    return (0.0, -5.0, 0.0)
+def _interrupt_after(at):
+    def wind(t):
+        if t >= at:
+            raise KeyboardInterrupt
+        return (0.0, -5.0, 0.0)
+
+    return wind
 
 
-@pytest.mark.parametrize("integrator", ["ros34pw2", "rk4"])
+# The fault at t = 0.1 s; RK4's 2e-5 s steps take seconds to get there, so RK4 also has a
+# fault at 0.01 s in the fast tier.
+@pytest.mark.parametrize(("integrator", "at"), [
+    ("ros34pw2", 0.1), pytest.param("rk4", 0.1, marks=pytest.mark.slow), ("rk4", 0.01)])
 @pytest.mark.parametrize(("wind", "status", "words"), [
     (_nan_after, "failed", "wind at t="), (_raise_after, "failed", "RuntimeError: sensor lost"),
     (_interrupt_after, "interrupted", "interrupted at t")])
 def test_a_fault_in_a_user_function_keeps_every_sample(tmp_path, wind, status, words,
-                                                       integrator):
-    result = _loop(wind, integrator=integrator).run()
+                                                       integrator, at):
+    result = _loop(wind(at), integrator=integrator, duration=3 * at).run()
     assert result.status == status and words in result.message
-    assert 0.095 <= result.t[-1] <= 0.1 and np.all(np.isfinite(result["q"]))
+    assert at - 0.005 <= result.t[-1] <= at and np.all(np.isfinite(result["q"]))
     result.save(tmp_path / "run")
     again = SimulationResult.load(tmp_path / "run")
     assert again.status == status and again.t.size == result.t.size
@@ -214,13 +268,14 @@ def test_a_fault_in_a_user_function_keeps_every_sample(tmp_path, wind, status, w
 
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
 @pytest.mark.parametrize("integrator", ["ros34pw2", "ros2", "rk4"])
-def test_an_overflowing_run_is_saved_as_diverged(tmp_path, backend, integrator):
+def test_an_overflowing_run_is_saved_as_diverged(tmp_path, backend, integrator, flapwing):
     out = tmp_path / "run"
-    proc = _cli("run", "e3", "--duration", "0.2", "--out", str(out), "--quiet", "--set",
-                "aero.rho=1e300", "--set", f"simulation.backend={backend}", "--integrator",
-                integrator, "--dt", "1e-3" if integrator != "rk4" else "2e-5")
-    assert proc.returncode == 1, proc.stderr
-    assert proc.stderr.strip().count("diverged at t") == 1
+    code, _, err = flapwing("run", "e3", "--duration", "0.2", "--out", out, "--quiet",
+                            "--no-figures", "--set", "aero.rho=1e300", "--set",
+                            f"simulation.backend={backend}", "--integrator", integrator,
+                            "--dt", "1e-3" if integrator != "rk4" else "2e-5")
+    assert code == 1, err
+    assert err.strip().count("diverged at t") == 1
     result = SimulationResult.load(out)
     assert result.status == "diverged" and result.t.size >= 1
     assert (out / "metrics.json").is_file()
@@ -268,15 +323,15 @@ def test_failed_cases_are_kept_and_rerun_only_when_asked(tmp_path, monkeypatch):
     assert {r["status"] for r in rows} == {"ok"}
 
 
-def test_a_sweep_folder_refuses_another_sweep(tmp_path):
+def test_a_sweep_folder_refuses_another_sweep(tmp_path, flapwing):
     run_sweep(load_sweep(_sweep_file(tmp_path, '"aero.rho" = [1.2]')), tmp_path / "out",
               workers=0, progress=False)
     other = load_sweep(_sweep_file(tmp_path, '"aero.rho" = [1.0]', "t.toml"))
     with pytest.raises(fp.FlapwingError, match="holds the results of another sweep"):
         run_sweep(other, tmp_path / "out", workers=0, progress=False)
-    proc = _cli("sweep", str(tmp_path / "t.toml"), "--out", str(tmp_path / "out"),
-                "--workers", "0")
-    assert proc.returncode == 2 and "new --out" in proc.stderr
+    code, _, err = flapwing("sweep", tmp_path / "t.toml", "--out", tmp_path / "out",
+                            "--workers", "0")
+    assert code == 2 and "new --out" in err
 
 
 def test_a_damaged_table_is_rebuilt_from_the_case_records(tmp_path, caplog):
@@ -292,6 +347,7 @@ def test_a_damaged_table_is_rebuilt_from_the_case_records(tmp_path, caplog):
     assert [r["case_id"] for r in again] == [r["case_id"] for r in rows]
 
 
+@pytest.mark.subprocess
 def test_a_sweep_killed_while_writing_resumes_to_the_full_table(tmp_path):
     sweep_file = _sweep_file(tmp_path, '"aero.rho" = [1.2, 1.1, 1.0]')
     events = tmp_path / "events"
@@ -322,17 +378,18 @@ def test_names_that_reach_html_are_escaped():
     assert "<script>" not in title and "&lt;/title&gt;&lt;script&gt;" in title
 
 
-def test_a_result_naming_markup_is_refused_before_export(tmp_path):
+def test_a_result_naming_markup_is_refused_before_export(tmp_path, flapwing):
     out = tmp_path / "run"
     _run(out, 0.05)
     record = json.loads((out / RESULT_JSON).read_text())
     record["config"]["experiment"]["name"] = "</title><script>alert(1)</script>"
     (out / RESULT_JSON).write_text(json.dumps(record))
-    proc = _cli("export-html", str(out), "-o", str(tmp_path / "a.html"), timeout=120)
-    assert proc.returncode == 2 and "name" in proc.stderr
+    code, _, err = flapwing("export-html", out, "-o", tmp_path / "a.html")
+    assert code == 2 and "name" in err
     assert not (tmp_path / "a.html").exists()
 
 
+@pytest.mark.slow  # three runs that refine their start at a 10 µs step, with figures
 def test_report_reuses_a_run_only_when_its_settings_match(tmp_path, caplog):
     from flapwing_pin.studies.report import _run_or_reuse
 
@@ -343,6 +400,7 @@ def test_report_reuses_a_run_only_when_its_settings_match(tmp_path, caplog):
     assert "other settings" in caplog.text and other.result.t[-1] == pytest.approx(0.1)
 
 
+@pytest.mark.subprocess
 def test_the_viewer_server_dies_with_its_parent(tmp_path):
     code = ("from flapwing_pin.viewer.server import start_server; import time, sys; "
             "s = start_server(); print(s.pid, flush=True); time.sleep(60)")

@@ -5,9 +5,15 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
+# pip and the installed package in processes of their own; the demo's animation is exported
+# through a meshcat server process.
+pytestmark = pytest.mark.subprocess
 
 
+@pytest.mark.slow  # builds a wheel with pip
 def test_wheel_contains_data_and_works_without_the_checkout(tmp_path):
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w",
                             str(tmp_path / "dist"), str(ROOT)], capture_output=True, text=True,
@@ -34,6 +40,7 @@ def test_wheel_contains_data_and_works_without_the_checkout(tmp_path):
     assert float(lines[1]) > 0 and lines[2] == "e3"
 
 
+@pytest.mark.slow  # compiles the simulation kernel from scratch
 def test_read_only_install_compiles_the_kernel_into_the_user_cache(tmp_path):
     """Without a writable package folder the kernel is cached in the user's cache folder.
 
@@ -67,6 +74,7 @@ def test_read_only_install_compiles_the_kernel_into_the_user_cache(tmp_path):
     assert "compiling the simulation kernel" in run.stderr
 
 
+@pytest.mark.slow  # figures and an HTML animation
 def test_demo_command_writes_metrics_figures_and_animation(tmp_path):
     from flapwing_pin.cli import main
 

@@ -105,6 +105,7 @@ def test_replay_draws_what_the_simulation_computed(case, tmp_path, caplog):
     assert not caplog.records, [r.getMessage() for r in caplog.records]
 
 
+@pytest.mark.slow  # e9's build runs its trim analysis (seconds)
 def test_flight_replay_with_altitude_turbulence_is_rebuilt_without_the_trim(tmp_path):
     # e9: Icarus with a tail in free flight, Dryden turbulence from the standard's lengths at
     # 10 m. Its build runs a trim analysis; the replay must not.

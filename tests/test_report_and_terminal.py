@@ -2,22 +2,52 @@
 
 import hashlib
 import importlib.util
-import os
+import logging
+import re
 import subprocess
-import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from flapwing_pin.cli import build_parser
+from flapwing_pin import cli
 from flapwing_pin.cli import main as cli_main
 from flapwing_pin.errors import FlapwingError, ModelFileError
 from flapwing_pin.experiment.run import run_experiment
 from flapwing_pin.sim.result import SimulationResult, read_csv
 
 ROOT = Path(__file__).resolve().parents[1]
-ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+# Warnings a process prints on its standard error (Python's default filters hide the rest).
+HIDDEN_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
+
+
+@pytest.fixture
+def flapwing(capfd, caplog):
+    """``flapwing(*argv)``: the command line in this process; ``(exit status, stdout, stderr)``.
+
+    ``stderr`` holds what a process's would: what the command printed, the log records at the
+    level the command line sets (errors only with ``--quiet``) and the warnings shown. A usage
+    error (argparse's ``SystemExit``) gives its exit status.
+    """
+    def run(*argv):
+        argv = [str(a) for a in argv]
+        level = logging.ERROR if "--quiet" in argv else logging.WARNING
+        capfd.readouterr()
+        with caplog.at_level(level), warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            caplog.clear()
+            try:
+                code = cli_main(argv)
+            except SystemExit as exit_:
+                code = 0 if exit_.code is None else exit_.code
+            logged = [f"{r.levelname} {r.name}: {r.getMessage()}\n" for r in caplog.records]
+        out, err = capfd.readouterr()
+        shown = [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n"
+                 for w in caught if not issubclass(w.category, HIDDEN_WARNINGS)]
+        return code, out, err + "".join(logged + shown)
+
+    return run
 
 
 def check_clean_tree(repo):
@@ -38,6 +68,7 @@ def _tree_hash(folder: Path) -> str:
     return digest.hexdigest()
 
 
+@pytest.mark.slow  # e1-e4, each refining its start at a 10 µs step, with figures
 def test_report_out_leaves_docs_untouched(tmp_path, capsys):
     before = _tree_hash(ROOT / "docs")
     out = tmp_path / "report"
@@ -64,32 +95,52 @@ def test_update_reproduction_refuses_a_dirty_tree(tmp_path):
         check_clean_tree(repo=tmp_path)
 
 
-def test_every_verb_takes_quiet():
-    parser = build_parser()
-    verbs = parser._subparsers._group_actions[0].choices
-    for name, verb in verbs.items():
-        assert "--quiet" in verb.format_help(), name
+def _help(capsys, *argv) -> str:
+    """What ``flapwing ARGV --help`` prints (it exits 0)."""
+    with pytest.raises(SystemExit) as exit_:
+        cli_main([*argv, "--help"])
+    assert exit_.value.code == 0, argv
+    return capsys.readouterr().out
 
 
-def test_redirected_output_has_no_carriage_returns(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "flapwing_pin.cli", "run", "e3", "--duration",
-                           "0.05", "--out", str(tmp_path / "e3")], capture_output=True,
-                          text=True, env=ENV, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    assert "\r" not in proc.stderr and "\r" not in proc.stdout
-    assert "nan" not in proc.stderr
+def test_every_verb_takes_quiet(capsys):
+    # The verbs as `flapwing --help` lists them: one per line, four spaces in, under COMMAND.
+    listing = _help(capsys).split("COMMAND\n", 1)[1].split("\n\n", 1)[0]
+    verbs = re.findall(r"^ {4}([a-z][a-z-]*)\b", listing, flags=re.M)
+    # The reading of the listing misses none that the module's docstring names.
+    documented = re.findall(r"``([a-z-]+)``", cli.__doc__.split("Verbs:", 1)[1].split(".")[0])
+    assert len(documented) >= 12 and set(verbs) >= set(documented), verbs
+    for verb in verbs:
+        assert re.search(r"^ +-q, --quiet\b", _help(capsys, verb), flags=re.M), verb
+
+
+def test_redirected_output_has_no_carriage_returns(tmp_path, flapwing):
+    # Standard output and error are files here (not a terminal), as when redirected.
+    code, out, err = flapwing("run", "e3", "--duration", "0.05", "--out", tmp_path / "e3",
+                              "--no-figures")
+    assert code == 0, err
+    assert "\r" not in err and "\r" not in out
+    assert "nan" not in err
     # A run of 1 s or less has no "last second" apart from its start: no ratio, not 100 %.
-    assert "100 %" not in proc.stdout
-    assert "pos. error last 1 s / initial" in proc.stdout
+    assert "100 %" not in out
+    assert "pos. error last 1 s / initial" in out
 
 
-def test_a_diverged_run_says_so_once_and_writes_its_figures(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "flapwing_pin.cli", "run", "e3", "--duration",
-                           "0.5", "--dt", "0.002", "--integrator", "rk4", "--out",
-                           str(tmp_path / "d")], capture_output=True, text=True, env=ENV,
-                          timeout=600)
-    assert proc.returncode == 1
-    assert (proc.stdout + proc.stderr).count("exceeded the velocity bound") == 1
+DIVERGING = ["run", "e3", "--duration", "0.5", "--dt", "0.002", "--integrator", "rk4"]
+
+
+def test_a_diverged_run_says_so_once(tmp_path, flapwing):
+    """The message of the test below, without drawing the figures."""
+    code, out, err = flapwing(*DIVERGING, "--out", tmp_path / "d", "--no-figures")
+    assert code == 1
+    assert (out + err).count("exceeded the velocity bound") == 1
+
+
+@pytest.mark.slow  # draws the figures of the run (seconds, the first time matplotlib's too)
+def test_a_diverged_run_says_so_once_and_writes_its_figures(tmp_path, flapwing):
+    code, out, err = flapwing(*DIVERGING, "--out", tmp_path / "d")
+    assert code == 1
+    assert (out + err).count("exceeded the velocity bound") == 1
     assert (tmp_path / "d" / "joint_errors.png").is_file()
 
 

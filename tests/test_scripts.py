@@ -1,5 +1,10 @@
-"""Scripts and benchmarks stay runnable: --help for all, short real runs for the studies."""
+"""Scripts and benchmarks stay runnable: --help for all, short real runs for the studies.
 
+``--help`` runs each script as ``python SCRIPT`` would (``runpy`` in this process, as
+``__main__``, its folder first on the path); the studies run in processes of their own.
+"""
+
+import runpy
 import subprocess
 import sys
 from pathlib import Path
@@ -11,13 +16,22 @@ SCRIPTS = sorted((ROOT / "scripts").glob("*.py")) + sorted((ROOT / "benchmarks")
 
 
 @pytest.mark.parametrize("path", SCRIPTS, ids=lambda p: p.name)
-def test_help(path):
-    out = subprocess.run([sys.executable, str(path), "--help"], capture_output=True, text=True,
-                         timeout=120, cwd=ROOT)
-    assert out.returncode == 0, out.stderr[-1500:]
-    assert "usage" in out.stdout.lower()
+def test_help(path, monkeypatch, capsys):
+    monkeypatch.chdir(ROOT)
+    monkeypatch.syspath_prepend(str(path.parent))
+    monkeypatch.setattr(sys, "argv", [str(path), "--help"])
+    try:
+        runpy.run_path(str(path), run_name="__main__")
+        code = 0
+    except SystemExit as exit_:
+        code = 0 if exit_.code is None else exit_.code
+    out, err = capsys.readouterr()
+    assert code == 0, err[-1500:]
+    assert "usage" in out.lower()
 
 
+@pytest.mark.subprocess
+@pytest.mark.slow
 def test_icarus_study_runs(tmp_path):
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "icarus_study.py"), "--out",
                           str(tmp_path / "runs"), "--figures", str(tmp_path / "figs"),
@@ -28,6 +42,8 @@ def test_icarus_study_runs(tmp_path):
         assert (tmp_path / "figs" / name).stat().st_size > 5000
 
 
+@pytest.mark.subprocess
+@pytest.mark.slow
 def test_robustness_study_runs(tmp_path):
     (tmp_path / "docs").mkdir()
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "robustness_study.py"),
@@ -39,6 +55,8 @@ def test_robustness_study_runs(tmp_path):
     assert "### saturation" in page and "| 0.5 |" in page
 
 
+@pytest.mark.subprocess
+@pytest.mark.slow
 def test_readme_library_example_runs(tmp_path):
     """The README's library example, as written (run in a scratch folder)."""
     text = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -51,6 +69,8 @@ def test_readme_library_example_runs(tmp_path):
     assert (tmp_path / "out" / "e3_short" / "metrics.json").is_file()
 
 
+@pytest.mark.subprocess
+@pytest.mark.slow
 def test_flight_study_runs(tmp_path):
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "flight_study.py"), "--out",
                           str(tmp_path / "runs"), "--figures", str(tmp_path / "figs"),

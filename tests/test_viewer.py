@@ -7,7 +7,9 @@ import ipaddress
 import math
 import os
 import re
+import runpy
 import subprocess
+import sys
 import threading
 import time
 import urllib.request
@@ -45,6 +47,8 @@ NAMESPACE_URLS = {"http://www.w3.org/1999/xhtml", "http://www.w3.org/2000/svg"}
 # meshcat's Viewer.connect() template for its own server's websocket: the page's own host, and
 # never called by a static page (it only runs the embedded commands).
 SAME_ORIGIN_URLS = {"ws://${location.host}"}
+# A test that starts a meshcat server (a Viewer, an HTML export, view/play) starts a process.
+SERVER = pytest.mark.subprocess
 
 
 # -- fixtures --------------------------------------------------------------------------------
@@ -138,6 +142,7 @@ def test_listening_address_check_flags_wildcard_binds():
     assert listening_addresses(6000, [tcp]) == [ipaddress.ip_address("127.0.0.1")]
 
 
+@SERVER
 def test_live_server_listens_on_loopback_only():
     with Viewer("daedalus") as v:
         assert v.url.startswith(f"http://{LOOPBACK}:")
@@ -155,6 +160,7 @@ def test_live_server_listens_on_loopback_only():
     assert not _alive(pid)
 
 
+@SERVER
 def test_server_exits_cleanly_on_stop():
     server = start_server()
     assert server.running
@@ -162,6 +168,7 @@ def test_server_exits_cleanly_on_stop():
     assert not server.running
 
 
+@pytest.mark.subprocess
 def test_server_stops_when_its_parent_dies():
     code = ("from flapwing_pin.viewer.server import start_server; import os; "
             "print(start_server().pid, flush=True); os._exit(0)")
@@ -182,6 +189,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
+@SERVER
 def test_viewer_connects_to_a_running_server_and_leaves_it_running():
     server = start_server()
     try:
@@ -214,6 +222,7 @@ def test_scene_has_every_urdf_visual_at_its_link_pose(name, rng):
     assert set(scene.tips) == {c.name for c in model.spec.chains}
 
 
+@SERVER
 def test_show_frames_toggles_the_frames_node(viewer):
     viewer.show_frames(True)
     viewer.show(viewer.model.home())
@@ -325,6 +334,7 @@ def test_external_url_check_catches_remote_scripts():
     assert external_urls('<svg xmlns="http://www.w3.org/2000/svg"></svg>') == []
 
 
+@SERVER
 def test_exported_html_references_no_other_host(e3_html):
     html = e3_html.read_text(encoding="utf-8")
     assert html.lstrip().lower().startswith("<!doctype html>")
@@ -334,6 +344,7 @@ def test_exported_html_references_no_other_host(e3_html):
     assert "<title>flapwing_pin: daedalus" in html
 
 
+@SERVER
 def test_export_has_one_clip_per_visual_and_arrow_with_the_asked_frames(e3_dir, e3_html):
     replay = ResultReplay(e3_dir)
     frames = round(replay.duration * FPS / 1.0)
@@ -355,6 +366,7 @@ def test_export_has_one_clip_per_visual_and_arrow_with_the_asked_frames(e3_dir, 
             assert [key["time"] for key in track["keys"]] == list(range(frames))
 
 
+@SERVER
 def test_animation_object_honours_frames_and_speed(viewer, e3_dir):
     replay = ResultReplay(e3_dir)
     anim = viewer.animation(replay, frames=7, speed=0.25)
@@ -366,6 +378,7 @@ def test_animation_object_honours_frames_and_speed(viewer, e3_dir):
     assert replay.frame_count(fps=30, speed=0.25) == round(replay.duration * 30 / 0.25)
 
 
+@SERVER
 def test_floating_body_moves_with_the_base(viewer):
     model = fp.load_prototype("icarus")
     assert model.floating
@@ -421,6 +434,8 @@ def _panel_pixels(png: Path) -> int:
     return int(np.count_nonzero((r > 150) & (r - b > 90) & (g > 50) & (g < 200)))
 
 
+@SERVER
+@pytest.mark.browser
 def test_exported_html_renders_and_moves_in_chromium(e3_dir, e3_html):
     _chromium_or_skip()
     replay = ResultReplay(e3_dir)
@@ -437,6 +452,8 @@ def test_exported_html_renders_and_moves_in_chromium(e3_dir, e3_html):
     assert moved > 2000, f"the wing did not move between t = {times[0]} and {times[1]} s"
 
 
+@SERVER
+@pytest.mark.browser
 def test_live_viewer_renders_in_chromium():
     _chromium_or_skip()
     model = fp.load_prototype("icarus")
@@ -452,6 +469,8 @@ def test_live_viewer_renders_in_chromium():
     assert _panel_pixels(shot) > 2000
 
 
+@SERVER
+@pytest.mark.browser
 def test_screenshot_script_writes_a_png(e3_dir, tmp_path, capsys):
     _chromium_or_skip()
     spec = importlib.util.spec_from_file_location("viewer_screenshot", SCRIPT)
@@ -470,6 +489,7 @@ def test_screenshot_script_writes_a_png(e3_dir, tmp_path, capsys):
 
 # -- commands and bad input ------------------------------------------------------------------
 
+@SERVER
 def test_view_main_draws_and_stops_its_server(capsys):
     angles = [10.0 * (k + 1) for k in range(fp.load_prototype("larus").n_joints)]
     assert view_main("larus", angles, frames=True, no_wait=True) == 0
@@ -478,6 +498,7 @@ def test_view_main_draws_and_stops_its_server(capsys):
     assert not listening_addresses(port, _proc_tables())
 
 
+@SERVER
 def test_play_main_replays_and_export_main_writes_next_to_the_result(e3_dir, capsys):
     assert play_main(str(e3_dir), 8.0, wait_for_browser=False, hold=False) == 0
     assert "replayed" in capsys.readouterr().out
@@ -487,6 +508,7 @@ def test_play_main_replays_and_export_main_writes_next_to_the_result(e3_dir, cap
     assert external_urls(written.read_text(encoding="utf-8")) == []
 
 
+@SERVER
 def test_play_streams_in_scaled_real_time(viewer, e3_dir):
     start = time.monotonic()
     shown = viewer.play(e3_dir, speed=2.0, fps=20)
@@ -541,7 +563,9 @@ def test_result_that_does_not_fit_its_prototype_is_a_clear_error():
         ResultReplay(result)
 
 
-def test_server_module_runs_as_a_script():
-    done = subprocess.run([os.sys.executable, "-m", "flapwing_pin.viewer", "--help"],
-                          capture_output=True, text=True, timeout=60, check=False)
-    assert done.returncode == 0 and "127.0.0.1" in done.stdout
+def test_server_module_runs_as_a_script(monkeypatch, capsys):
+    """``python -m flapwing_pin.viewer --help``, run as ``-m`` runs it (its ``__main__``)."""
+    monkeypatch.setattr(sys, "argv", ["python -m flapwing_pin.viewer", "--help"])
+    with pytest.raises(SystemExit) as exit_:
+        runpy.run_module("flapwing_pin.viewer", run_name="__main__", alter_sys=True)
+    assert exit_.value.code == 0 and "127.0.0.1" in capsys.readouterr().out

@@ -25,6 +25,7 @@ from test_viewer import (
     listening_addresses,
 )
 
+from flapwing_pin.cli import main as cli_main
 from flapwing_pin.errors import FlapwingValueError
 from flapwing_pin.experiment.build import build_simulation, load_experiment
 from flapwing_pin.sim.result import SimulationResult
@@ -37,6 +38,8 @@ ROOT = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 DURATION = 0.5  # [s] simulated
 HUD = f"/meshcat/{drawing.ROOT}/{overlay_module.HUD_PATH}"
+# A test that starts a meshcat server (a Viewer, an HTML export, a live run) starts a process.
+SERVER = pytest.mark.subprocess
 
 
 class SocketClient:
@@ -83,6 +86,7 @@ def _ports(v):
 
 # -- a live run, from Python -----------------------------------------------------------------
 
+@SERVER
 def test_a_live_run_streams_frames_at_the_display_rate_with_the_saved_poses(tmp_path):
     sim = _e3()
     with Viewer(sim.model) as viewer:
@@ -116,6 +120,7 @@ def test_a_live_run_streams_frames_at_the_display_rate_with_the_saved_poses(tmp_
     assert times[0] == 0.0 and times[-1] == pytest.approx(DURATION)
 
 
+@SERVER
 def test_a_browser_opened_late_gets_only_the_latest_readout():
     sim = _e3(0.2)
     with Viewer(sim.model) as viewer:
@@ -131,6 +136,7 @@ def test_a_browser_opened_late_gets_only_the_latest_readout():
     assert "m/N" in readouts[0]["scale"] and "e3" in readouts[0]["title"]
 
 
+@SERVER
 def test_the_live_page_has_the_legend_and_readout():
     import urllib.request
 
@@ -158,6 +164,7 @@ def _viewer_children(parent_pid: int) -> list:
     return [pid for pid in found if _alive(pid)]
 
 
+@pytest.mark.subprocess  # Ctrl-C of a real process
 def test_ctrl_c_during_a_live_run_saves_the_samples_and_closes_the_server(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "flapwing_pin.cli", "run", "e3", "--duration",
@@ -190,19 +197,23 @@ def test_ctrl_c_during_a_live_run_saves_the_samples_and_closes_the_server(tmp_pa
     assert not _viewer_children(proc.pid)
 
 
-def test_live_options_are_checked_before_anything_runs(tmp_path):
+def test_live_options_are_checked_before_anything_runs(tmp_path, capsys):
     def cli(*argv):
-        return subprocess.run([sys.executable, "-m", "flapwing_pin.cli", *argv],
-                              capture_output=True, text=True, env=ENV, timeout=120)
+        try:
+            code = cli_main(list(argv))
+        except SystemExit as exit_:  # argparse's usage errors, and --help
+            code = exit_.code
+        return code, *capsys.readouterr()
 
     for argv, words in ((["--live", "--speed", "0"], "--speed: expected a finite number > 0"),
                         (["--live", "--speed", "nan"], "--speed: expected a finite number > 0"),
                         (["--live", "--force-scale", "-1"], "--force-scale: expected a finite"),
                         (["--speed", "2"], "--speed applies to a live run: add --live")):
-        proc = cli("run", "e3", "--out", str(tmp_path / "x"), *argv)
-        assert proc.returncode == 2 and words in proc.stderr, (argv, proc.stderr)
+        code, _, err = cli("run", "e3", "--out", str(tmp_path / "x"), *argv)
+        assert code == 2 and words in err, (argv, err)
     assert not (tmp_path / "x").exists()
-    assert "--live" in cli("run", "--help").stdout
+    code, out, _ = cli("run", "--help")
+    assert code == 0 and "--live" in out
 
 
 # -- one force scale, readout, colours, drawing order (every page) ----------------------------
@@ -231,6 +242,7 @@ def _properties(html: str, name: str) -> dict:
             if c["type"] == "set_property" and c["property"] == name}
 
 
+@SERVER
 def test_lift_and_drag_are_drawn_at_one_scale(e3_dir):
     replay = ResultReplay(e3_dir)
     with Viewer(replay.model) as viewer:
@@ -249,6 +261,7 @@ def test_lift_and_drag_are_drawn_at_one_scale(e3_dir):
                 scale * np.linalg.norm(vectors[:, i], axis=-1), 1e-6), rtol=1e-9)
 
 
+@SERVER
 def test_force_scale_option_sets_the_scale_and_the_legend(e3_dir, tmp_path):
     page = export_html(e3_dir, tmp_path / "a.html", force_scale=0.02).read_text("utf-8")
     assert "lift and drag: 0.02 m/N" in page
@@ -261,6 +274,7 @@ def test_force_scale_option_sets_the_scale_and_the_legend(e3_dir, tmp_path):
     assert not (tmp_path / "b.html").exists()
 
 
+@SERVER
 def test_the_html_has_a_time_readout_and_an_escaped_legend(e3_page):
     assert 'id="flapwing-time"' in e3_page and "actions[0].time" in e3_page
     assert re.search(r"lift and drag: [0-9.e+-]+ m/N", e3_page)
@@ -268,6 +282,7 @@ def test_the_html_has_a_time_readout_and_an_escaped_legend(e3_page):
     assert "<script>alert(1)" not in legend and "&lt;script&gt;" in legend
 
 
+@SERVER
 def test_arrows_and_triads_are_drawn_over_the_panels(e3_page):
     objects = _objects(e3_page)
     root = f"/meshcat/{drawing.ROOT}"
@@ -282,6 +297,7 @@ def test_arrows_and_triads_are_drawn_over_the_panels(e3_page):
     assert panels, "the wing panels are translucent: drawn after opaque objects"
 
 
+@SERVER
 def test_world_axes_use_no_arrow_colour(e3_page):
     visible = _properties(e3_page, "visible")
     assert visible["/Axes"] is False  # meshcat's red, green, blue axes
@@ -294,6 +310,7 @@ def test_world_axes_use_no_arrow_colour(e3_page):
     assert len(rgb) == 3 and not rgb & arrow_rgb
 
 
+@SERVER
 def test_frame_triads_are_drawn_over_the_panels(e3_dir):
     with Viewer(ResultReplay(e3_dir).model) as viewer:
         viewer.show_frames(True)
@@ -316,6 +333,7 @@ def e8_dir(tmp_path_factory):
     return sim.run().save(tmp_path_factory.mktemp("e8") / "result")
 
 
+@SERVER
 def test_a_floating_replay_follows_the_body_over_a_grid(e8_dir, tmp_path):
     replay = ResultReplay(e8_dir)
     with Viewer(replay.model) as viewer:
@@ -335,6 +353,7 @@ def test_a_floating_replay_follows_the_body_over_a_grid(e8_dir, tmp_path):
     assert "flight path" in exported
 
 
+@SERVER
 def test_play_of_a_floating_result_follows_the_body(e8_dir):
     replay = ResultReplay(e8_dir)
     with Viewer(replay.model) as viewer:
@@ -352,6 +371,7 @@ def test_play_of_a_floating_result_follows_the_body(e8_dir):
     assert readouts[-1] == pytest.approx(replay.t[-1])  # play's legend reads the time too
 
 
+@SERVER
 def test_a_fixed_base_replay_does_not_move_the_world(e3_dir):
     replay = ResultReplay(e3_dir)
     with Viewer(replay.model) as viewer:
@@ -360,6 +380,7 @@ def test_a_fixed_base_replay_does_not_move_the_world(e3_dir):
         assert f"/meshcat/{drawing.ROOT}/world/grid" not in _objects(viewer.static_html())
 
 
+@SERVER
 def test_a_live_floating_run_follows_the_body():
     sim = build_simulation(load_experiment("e8", ["simulation.duration=0.1"]))
     with Viewer(sim.model) as viewer:
@@ -375,6 +396,8 @@ def test_a_live_floating_run_follows_the_body():
 
 # -- in a browser ----------------------------------------------------------------------------
 
+@SERVER
+@pytest.mark.browser
 def test_a_live_run_renders_with_its_legend_in_chromium():
     _chromium_or_skip()
     sim = _e3(0.3)
@@ -389,6 +412,8 @@ def _readout(page: str) -> str:
     return re.search(r'id="flapwing-time"[^>]*>([^<]*)<', page).group(1)
 
 
+@SERVER
+@pytest.mark.browser
 def test_the_html_readout_shows_the_simulated_time_in_chromium(e3_dir, tmp_path):
     _chromium_or_skip()
     html = export_html(e3_dir, tmp_path / "e3.html")
@@ -396,6 +421,8 @@ def test_the_html_readout_shows_the_simulated_time_in_chromium(e3_dir, tmp_path)
         assert _readout(page_text(file_url(html, t))) == f"t = {t:.3f} s"
 
 
+@SERVER
+@pytest.mark.browser
 def test_the_live_readout_shows_the_last_frame_in_chromium():
     _chromium_or_skip()
     sim = _e3(0.2)
