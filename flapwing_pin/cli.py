@@ -5,7 +5,8 @@ Verbs: ``list``, ``info``, ``show``, ``run``, ``report``, ``sweep``, ``demo``, `
 
 Exit status: 0 success; 1 a simulation diverged, failed or was interrupted by its own checks;
 2 bad input (one line on standard error, before any simulation work); 3 an internal error (the
-traceback is written to a log file whose path is printed); 130 Ctrl-C.
+traceback is written to a log file whose path is printed); 130 Ctrl-C, 143 SIGTERM (a run
+stops as on Ctrl-C and keeps its samples).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import argparse
 import logging
 import math
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -28,6 +30,7 @@ EXIT_DIVERGED = 1
 EXIT_ERROR = 2
 EXIT_INTERNAL = 3
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
 FORCE_SCALE_HELP = ("arrow length per newton [m/N], one scale for lift and drag (default: the "
                     "longest arrow is 0.4 x the scene size; the legend shows the scale)")
 
@@ -508,6 +511,42 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Termination:
+    """SIGTERM handled as Ctrl-C: a run stops at once, keeps its samples and says so.
+
+    ``timeout``, batch schedulers, Dask and ``docker stop`` send SIGTERM; its default action
+    would end the process with nothing saved. The handler raises :class:`KeyboardInterrupt`
+    where Python next runs (between two blocks of the compiled loop at the latest) and
+    remembers the signal, so the exit status is 143 (128 + 15) instead of Ctrl-C's 130.
+    """
+
+    def __init__(self):
+        self.received = None
+        self._previous = None
+
+    def __call__(self, signum, frame):
+        self.received = signum
+        raise KeyboardInterrupt
+
+    def __enter__(self):
+        try:
+            self._previous = signal.signal(signal.SIGTERM, self)
+        except ValueError:  # not the main thread: signals are not ours to handle
+            self._previous = None
+        return self
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+        return False
+
+    def status(self, code: int) -> int:
+        """The exit status: an interrupted run's 130 becomes 143 after a SIGTERM."""
+        if code == EXIT_INTERRUPTED and self.received == signal.SIGTERM:
+            return EXIT_TERMINATED
+        return code
+
+
 def main(argv=None) -> int:
     """Entry point of the ``flapwing`` console script."""
     parser = build_parser()
@@ -517,19 +556,20 @@ def main(argv=None) -> int:
         level = logging.ERROR
     logging.basicConfig(level=level,
                         format="%(levelname)s %(name)s: %(message)s")
-    try:
-        return args.func(args)
-    except FlapwingError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_ERROR
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except Exception as err:  # noqa: BLE001 - anything else is ours to fix: keep its traceback
-        path = _crash_log()
-        print(f"internal error: {type(err).__name__}: {err} (a bug in flapwing_pin; the "
-              f"traceback is in {path})", file=sys.stderr)
-        return EXIT_INTERNAL
+    with _Termination() as termination:
+        try:
+            return termination.status(args.func(args))
+        except FlapwingError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return EXIT_ERROR
+        except KeyboardInterrupt:
+            print("interrupted", file=sys.stderr)
+            return termination.status(EXIT_INTERRUPTED)
+        except Exception as err:  # noqa: BLE001 - anything else is ours to fix: its traceback
+            path = _crash_log()
+            print(f"internal error: {type(err).__name__}: {err} (a bug in flapwing_pin; the "
+                  f"traceback is in {path})", file=sys.stderr)
+            return EXIT_INTERNAL
 
 
 def _crash_log() -> Path:

@@ -26,6 +26,7 @@ from .live import DEFAULT_FRAME_RATE, FrameFeed
 from .peaks import StepPeaks
 from .plant import Plant
 from .result import SimulationResult, run_info
+from .store import checkpoint
 from .supervisor import Supervisor
 from .trajectory import Trajectory
 
@@ -376,7 +377,9 @@ class Simulation:
                 backend["fallback"] = str(why)
                 log.warning("the compiled kernel does not cover %s: running the NumPy path", why)
             else:
+                checkpoint("integrating")
                 return loop.run(progress, feed)
+        checkpoint("integrating")
         result = self._run_numpy(progress, feed)
         result.info["backend"] = backend
         return result
