@@ -155,7 +155,11 @@ def compute_metrics(result, layout=None, start=None) -> dict:
     if np.all(np.isfinite(lyap)) and lyap.size > 1:
         inc = float(np.max(np.diff(lyap)))
         out["lyapunov_max_increase"] = max(inc, 0.0)
-        out["lyapunov_max_increase_relative"] = max(inc, 0.0) / max(abs(float(lyap[0])), 1e-300)
+        v0 = abs(float(lyap[0]))
+        # A ratio to V(t0) = 0 (a run that starts on its reference) has no value: null, and why.
+        out["lyapunov_max_increase_relative"] = max(inc, 0.0) / v0 if v0 > 0.0 else None
+        if v0 == 0.0:
+            out["lyapunov_max_increase_relative_note"] = "V(t0) = 0: no ratio to it"
         out["lyapunov_initial_final"] = [float(lyap[0]), float(lyap[-1])]
     if "omega_hat" in result.series and layout is not None:
         omega = result["omega_hat"]
