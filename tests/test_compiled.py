@@ -1,17 +1,33 @@
 """The compiled kernel against its oracles: Pinocchio for the rigid-body terms, the NumPy path
 (the package's readable reference) for the aerodynamics, the laws and whole runs.
 
+A harness in two levels. Single evaluations, in the fast tier: the rigid-body terms and
+kinematics of every prototype, the aerodynamics of every prototype and end policy, every control
+law, and the closed loop of every variant (:data:`VARIANTS`: every experiment file, every
+option of the whole-run comparisons, the integrators no file uses), where the kernel's vector
+field ``f(t, x)``, its reference, torques and estimate rate, the law's velocity Jacobian and one
+step of the variant's integrator are compared with the NumPy path's at states about the
+reference. A new variant is one entry of :data:`OPTIONS` (also run whole, below) or of
+:data:`VARIANTS`. Whole runs: a short one per path through the kernel in the fast tier (the
+fixed-base loop with a Rosenbrock method; the flight loop with its stroke law, explicit RK4 and
+the outer loop moving the kernel's window), the long ones on every experiment and every option
+in the slow tier.
+
 Tolerances: kernel pieces at one state agree to 1e-12 relative to the quantity's size (both
-sides round differently, nothing else differs); whole runs on the same integrator and step to
+sides round differently, nothing else differs; the closed loop's measured at most 3e-14); one
+step's increment ``x⁺ − x`` to 1e-10 of its size (a difference of states, whose rounding is
+relative to the state: measured at most 8e-13); whole runs on the same integrator and step to
 1e-9 rad over 0.5 s (rounding differences, fed through a stable closed loop, stay near 1e-15).
 """
 
+import functools
 import logging
 import math
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import TAILLESS, prototype
 
 import flapwing_pin as fp
 from flapwing_pin.aero import (
@@ -32,7 +48,8 @@ from flapwing_pin.controllers import (
     Reference,
 )
 from flapwing_pin.experiment.build import build_simulation, load_experiment
-from flapwing_pin.kernel import probe
+from flapwing_pin.kernel import loop, probe
+from flapwing_pin.kernel.records import NEXT_STEP, ROWS, W_READY, Buffer
 from flapwing_pin.kernel.tables import (
     air_record,
     law_record,
@@ -41,19 +58,26 @@ from flapwing_pin.kernel.tables import (
     truth_record,
 )
 from flapwing_pin.sim import Plant, Simulation, SimulationSettings, thesis_flapping
-from flapwing_pin.sim.integrators import get_integrator
+from flapwing_pin.sim.compiled import CompiledLoop
+from flapwing_pin.sim.integrators import INTEGRATORS, get_integrator
 
 STATES = 100
-MODELS = {"daedalus": {}, "larus": {}, "icarus": {}, "icarus_mounted": {"fixed_base": True}}
+#: Every prototype as the kernel sees it: (name, fixed_base).
+MODELS = {"daedalus": ("daedalus", None), "larus": ("larus", None), "icarus": ("icarus", None),
+          "icarus_mounted": ("icarus", True), "icarus_tail": ("icarus_tail", None)}
 WIND = (1.0, -5.0, 2.0)
 
 
 def _model(key):
-    return fp.load_prototype(key.split("_")[0], **MODELS[key])
+    return prototype(*MODELS[key])
 
 
 def _close(actual, expected, rtol=1e-12):
     """``actual`` equals ``expected`` to ``rtol`` of the largest entry of ``expected``."""
+    expected = np.asarray(expected)
+    if expected.size == 0:  # e.g. the estimate rate of a law without estimates
+        assert np.size(actual) == 0
+        return
     scale = max(np.abs(expected).max(), 1e-300)
     np.testing.assert_allclose(actual, expected, rtol=0, atol=rtol * scale)
 
@@ -131,8 +155,10 @@ def test_aerodynamics_match_numpy(key, policy, rng):
             _close(q_a, aero.generalized_force(state, forces))
 
 
+@functools.cache
 def _law_cases():
-    daedalus = fp.load_prototype("daedalus")
+    """The laws, built once (at collection) and shared: none of them keeps a state."""
+    daedalus = prototype("daedalus")
     aero = QuasiSteadyAero(daedalus, wind=WIND)
     truth = BasisCoefficients.thesis(aero.layout.section_names)
     p = aero.layout.size
@@ -140,7 +166,7 @@ def _law_cases():
     full = rng.normal(size=(p, p)) * 0.1
     g_omega = full @ full.T + 5.0 * np.eye(p)
     predicted = fp.load_prototype(daedalus.spec.scaled(mass=1.2))
-    icarus = fp.load_prototype("icarus")
+    icarus = prototype("icarus")
     icarus_aero = QuasiSteadyAero(icarus, wind=(-5.0, 0.0, 0.0))
     return {
         "computed_torque_aero": (daedalus, aero, ComputedTorque(daedalus, 50.0, 50.0, aero, truth)),
@@ -196,34 +222,8 @@ def test_control_laws_match_numpy(case, rng):
         _close(jac, expected)
 
 
-def _both(name, overrides=(), duration=0.5):
-    runs = {}
-    for backend in ("compiled", "numpy"):
-        cfg = load_experiment(name, [f"simulation.duration={duration}",
-                                     f'simulation.backend="{backend}"', *overrides])
-        runs[backend] = build_simulation(cfg).run()
-    compiled, numpy_run = runs["compiled"], runs["numpy"]
-    assert compiled.info["backend"] == {"name": "compiled", "fallback": None}
-    assert numpy_run.info["backend"]["name"] == "numpy"
-    assert compiled.status == numpy_run.status == "ok"
-    assert compiled.t.size == numpy_run.t.size
-    assert set(compiled.series) == set(numpy_run.series)
-    return compiled, numpy_run
-
-
-@pytest.mark.parametrize("name", [f"e{k}" for k in range(1, 9)])
-def test_compiled_runs_match_numpy_on_every_experiment(name):
-    # e5's hard switching makes the run discontinuous in rounding: at its 0.25 ms step the
-    # NumPy path against itself, with q0 moved by 1e-15 rad, is 5e-12 rad apart at 8 ms and
-    # 9e-5 rad apart at 16 ms, once the switching starts; compared up to 6 ms.
-    duration = 0.006 if name == "e5" else 0.5
-    compiled, numpy_run = _both(name, duration=duration)
-    np.testing.assert_allclose(compiled["q"], numpy_run["q"], rtol=0, atol=1e-9)
-    for key in compiled.series:
-        if np.isfinite(numpy_run[key]).any():
-            _close(compiled[key], numpy_run[key], rtol=1e-7)
-
-
+#: Options of e3 (or of the experiment named first): compared at single evaluations (as
+#: harness variants) and as whole runs.
 OPTIONS = {
     "sine_gust": ['aero.wind={kind="sine", mean=[0.0, -5.0, 0.0], amplitude=2.0, frequency=2.0}'],
     "dryden": ['aero.wind={kind="dryden", mean=[0.0, -5.0, 0.0], sigma=[1.0, 1.0, 1.0], seed=4}'],
@@ -245,6 +245,185 @@ OPTIONS = {
 }
 
 
+#: The closed loops of the harness, ``(experiment, overrides)``: every experiment file, the
+#: tailless flight, every option of the whole-run comparisons and the integrators no experiment
+#: uses.
+VARIANTS = {
+    **{f"e{k}": (f"e{k}", []) for k in range(1, 10)},
+    "e9_tailless": ("e9", TAILLESS),
+    **{option: (overrides[0], overrides[1:]) if overrides[0] in ("e1",) else ("e3", overrides)
+       for option, overrides in OPTIONS.items()},
+    "euler": ("e3", ['simulation.integrator="euler"']),
+    "midpoint": ("e3", ['simulation.integrator="midpoint"']),
+    "rk38": ("e3", ['simulation.integrator="rk38"']),
+}
+#: The session fixture that holds a flight variant's trim (computed once, several seconds).
+FLIGHT_TRIMS = {"e9": "e9_build", "e9_tailless": "icarus_trim"}
+LOOP_STATES = 20
+
+
+def _loop_states(sim, rng, count=LOOP_STATES):
+    """``(k, t, x)``: a step of the run and a state about its reference there.
+
+    Joints within 0.05 rad and 0.5 rad/s of the reference, a floating body moved, turned (0.1
+    m, 0.1 rad) and pushed (0.5 m/s, rad/s) from its start, Ω̂ between 0.5 and 1.5 times Ω̂(0);
+    ``k`` a step at which a held law (``control_dt``) is evaluated.
+    """
+    model, settings = sim.model, sim.settings
+    hold, n = settings.hold_steps, model.n_joints
+    for _ in range(count):
+        k = hold * int(rng.integers(0, settings.steps // hold))
+        t = k * settings.dt
+        ref = sim.trajectory(t)
+        q, v = sim.q0.copy(), sim.v0.copy()
+        if model.floating:
+            q = model.integrate(q, np.concatenate([rng.normal(0, 0.1, 6), np.zeros(n)]))
+            v[:6] += rng.normal(0, 0.5, 6)
+        q[-n:] = ref.q + rng.normal(0, 0.05, n)
+        v[-n:] = ref.v + rng.normal(0, 0.5, n)
+        omega = sim.omega0 * rng.uniform(0.5, 1.5, sim.omega0.size)
+        yield k, t, np.concatenate([q, v, omega])
+
+
+def _kernel_evaluation(compiled, k, t, x):
+    """The kernel's ``f(t, x)`` at step ``k`` and what it leaves in its buffers: the reference,
+    the law's output (τ, dΩ̂/dt), the applied τ and the law's velocity Jacobian."""
+    lp, info, system = compiled.loop, compiled.loop.info[0], compiled.system
+    n, nv, p = int(info["n"]), int(info["nv"]), int(info["p"])
+    dx = np.zeros(x.size)
+    assert loop.evaluate_once(system, lp, t, x, k, dx) == loop.RUNNING
+    jac = np.zeros((nv, nv))
+    probe.velocity_jacobian(system.law, system.plant if info["shared"] else system.ctrl, jac)
+
+    def region(name, size):
+        return Buffer.region(lp.buf, info["o_" + name], size).copy()
+
+    law_out = region("law_out", n + p)
+    return (dx, region("ref", 3 * n).reshape(3, n), law_out[:n], law_out[n:], region("tau", n),
+            jac)
+
+
+def _kernel_step(compiled, k, x):
+    """One step of the kernel's integrator from ``x`` at step ``k``: ``(status, x⁺)``."""
+    lp, info = compiled.loop, compiled.loop.info[0]
+    nx = int(info["nx"])
+    Buffer.region(lp.buf, info["o_x"], nx)[:] = x
+    lp.ints[NEXT_STEP], lp.ints[ROWS], lp.ints[W_READY] = k, 0, 0  # a fresh W, log row 0
+    status = loop.run_block(compiled.system, lp, k + 1)
+    return status, Buffer.region(lp.buf, info["o_x_new"], nx).copy()
+
+
+def _numpy_step(sim, k, x):
+    """One step of the NumPy path from ``x`` at step ``k``, as its run takes it: ``(x⁺, why)``
+    (``why`` empty unless the new state counts as divergence)."""
+    settings = sim.settings
+    t = k * settings.dt
+    if settings.control_dt is not None:  # the law's output held over the step
+        q, v, omega_hat = sim._split(x)
+        sim._held = sim._control(t, q, v, sim.trajectory(t), omega_hat, True,
+                                 sim.plant.terms(t, q, v))
+    try:
+        stepper = get_integrator(settings.integrator).stepper(sim, settings.dt)
+        x_new = stepper.step(t, x, sim.f(t, x))
+    finally:
+        sim._held = None
+    x_new[: sim.model.nq] = sim.model.normalize(x_new[: sim.model.nq])
+    return x_new, sim._divergence(x_new)
+
+
+def test_the_variants_cover_every_integrator():
+    assert set(INTEGRATORS) == {load_experiment(name, overrides).simulation.integrator
+                                for name, overrides in VARIANTS.values()}
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_closed_loop_evaluations_match_numpy(variant, request):
+    """``f(t, x)`` blockwise (q̇, q̈, dΩ̂/dt), the reference, τ commanded and applied, the law's
+    ``∂q̈/∂q̇`` and one integrator step, kernel against NumPy, at states about the reference."""
+    if variant in FLIGHT_TRIMS:
+        request.getfixturevalue(FLIGHT_TRIMS[variant])
+    name, overrides = VARIANTS[variant]
+    sim = build_simulation(load_experiment(name, ["simulation.duration=0.01", *overrides]))
+    compiled = CompiledLoop(sim)
+    model = sim.model
+    blocks = (slice(0, model.nq), slice(model.nq, model.nq + model.nv),
+              slice(model.nq + model.nv, None))
+    for k, t, x in _loop_states(sim, np.random.default_rng(3)):
+        dx, ref, tau_cmd, rate, tau, jac = _kernel_evaluation(compiled, k, t, x)
+        sim._step = k  # this step's measurement noise
+        fx, (reference, out, step) = sim._evaluate(t, x, record=True)  # as the NumPy path logs
+        for block in blocks:
+            _close(dx[block], fx[block])
+        for row, expected in zip(ref, (reference.q, reference.v, reference.a), strict=True):
+            _close(row, expected)
+        _close(tau_cmd, out.tau)
+        _close(rate, out.omega_rate)
+        _close(tau, step.tau)
+        _close(jac, sim.velocity_jacobian(t, x, fx))
+        status, x_kernel = _kernel_step(compiled, k, x)
+        x_numpy, why = _numpy_step(sim, k, x)
+        assert (status == loop.RUNNING) == (why == ""), (status, why)
+        for block in blocks:
+            _close(x_kernel[block] - x[block], x_numpy[block] - x[block], rtol=1e-10)
+
+
+def _both(name, overrides=(), duration=0.5):
+    runs = {}
+    for backend in ("compiled", "numpy"):
+        cfg = load_experiment(name, [f"simulation.duration={duration}",
+                                     f'simulation.backend="{backend}"', *overrides])
+        runs[backend] = build_simulation(cfg).run()
+    compiled, numpy_run = runs["compiled"], runs["numpy"]
+    assert compiled.info["backend"] == {"name": "compiled", "fallback": None}
+    assert numpy_run.info["backend"]["name"] == "numpy"
+    assert compiled.status == numpy_run.status == "ok"
+    assert compiled.t.size == numpy_run.t.size
+    assert set(compiled.series) == set(numpy_run.series)
+    return compiled, numpy_run
+
+
+def test_a_short_fixed_base_run_matches_numpy():
+    """e3 for 0.05 s: the fixed-base loop, ROS34PW2, the adaptive law (the long runs below)."""
+    compiled, numpy_run = _both("e3", duration=0.05)
+    np.testing.assert_allclose(compiled["q"], numpy_run["q"], rtol=0, atol=1e-9)
+    for key in compiled.series:
+        if np.isfinite(numpy_run[key]).any():
+            _close(compiled[key], numpy_run[key], rtol=1e-7)
+
+
+def test_a_short_flight_matches_numpy(e9_build):
+    """e9 for 0.1 s: the flight loop (the stroke law, RK4, the tailed floating Icarus in Dryden
+    turbulence) with the outer loop moving the kernel's window at six of its 16 updates per
+    stroke. The long flights on both backends: test_flight_trim."""
+    runs = {backend: e9_build("simulation.duration=0.1", f'simulation.backend="{backend}"').run()
+            for backend in ("compiled", "numpy")}
+    compiled, numpy_run = runs["compiled"], runs["numpy"]
+    assert compiled.info["backend"] == {"name": "compiled", "fallback": None}
+    assert numpy_run.info["backend"]["name"] == "numpy"
+    assert compiled.status == numpy_run.status == "ok"
+    assert set(compiled.series) == set(numpy_run.series)
+    np.testing.assert_allclose(compiled["q"], numpy_run["q"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(compiled["q_d"], numpy_run["q_d"], rtol=0, atol=1e-9)
+    for key in compiled.series:
+        if np.isfinite(numpy_run[key]).any():
+            _close(compiled[key], numpy_run[key], rtol=1e-7)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [f"e{k}" for k in range(1, 9)])
+def test_compiled_runs_match_numpy_on_every_experiment(name):
+    # e5's hard switching makes the run discontinuous in rounding: at its 0.25 ms step the
+    # NumPy path against itself, with q0 moved by 1e-15 rad, is 5e-12 rad apart at 8 ms and
+    # 9e-5 rad apart at 16 ms, once the switching starts; compared up to 6 ms.
+    duration = 0.006 if name == "e5" else 0.5
+    compiled, numpy_run = _both(name, duration=duration)
+    np.testing.assert_allclose(compiled["q"], numpy_run["q"], rtol=0, atol=1e-9)
+    for key in compiled.series:
+        if np.isfinite(numpy_run[key]).any():
+            _close(compiled[key], numpy_run[key], rtol=1e-7)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("option", list(OPTIONS))
 def test_compiled_runs_match_numpy_on_each_option(option):
     duration = 0.05 if option in ("rk4", "heun") else 0.3
@@ -320,8 +499,10 @@ def _final_error(scheme, system, steps, duration=1.0):
 
 @pytest.mark.parametrize(("scheme", "order"), [("ros34pw2", 3), ("ros2", 2)])
 @pytest.mark.parametrize("jacobian_scale", [1.0, 0.7])
-@pytest.mark.parametrize(("stiffness", "steps"), [(5.0, (40, 80, 160)),
-                                                  (500.0, (2560, 5120, 10240))])
+@pytest.mark.parametrize(("stiffness", "steps"), [
+    (5.0, (40, 80, 160)),
+    pytest.param(500.0, (2560, 5120, 10240), marks=pytest.mark.slow),  # 1.5 to 3.5 s each
+])
 def test_rosenbrock_order_with_exact_and_wrong_jacobian(scheme, order, jacobian_scale,
                                                         stiffness, steps):
     """A W-method keeps its order with a wrong Jacobian: the error falls as h^order.

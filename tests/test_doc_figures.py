@@ -33,6 +33,7 @@ def script():
     return _load_script()
 
 
+@pytest.mark.slow  # in-process, 25 s: eight figures, four of them 3-D
 def test_writes_every_figure(script, tmp_path, capsys):
     assert script.main(["--out", str(tmp_path / "figs")]) == 0
     printed = capsys.readouterr().out

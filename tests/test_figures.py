@@ -49,6 +49,7 @@ def test_every_figure_has_a_title_and_units(run):
     assert figs["joint_errors"].axes[1].get_yscale() == "log"
 
 
+@pytest.mark.slow  # every figure twice: 5 to 7 s
 def test_svg_on_request(run, tmp_path):
     paths = plot_result(run.result, tmp_path, layout=run.result.layout(),
                         formats=("png", "svg"))
@@ -56,6 +57,14 @@ def test_svg_on_request(run, tmp_path):
     assert len(svg) == len(paths) // 2 and svg[0].read_text().lstrip().startswith("<?xml")
     with pytest.raises(FlapwingError, match="figure formats must be among"):
         plot_result(run.result, tmp_path, formats=("jpg",))
+
+
+def test_an_unknown_figure_format_is_refused(tmp_path):
+    """The refusal of test_svg_on_request, in the fast tier (refused before any drawing)."""
+    result = run_experiment("e3", ["simulation.duration=0.01"], out_dir=tmp_path / "run",
+                            progress=False, figures=False).result
+    with pytest.raises(FlapwingError, match="figure formats must be among"):
+        plot_result(result, tmp_path, formats=("jpg",))
 
 
 def test_sweep_plots_use_the_schema_labels(tmp_path):

@@ -174,7 +174,7 @@ def test_free_position_is_left_out_exactly(phases):
 
 def test_bad_free_coordinates_are_refused():
     az, bz = _map(np.random.default_rng(2), 2).augmented()
-    with pytest.raises(FlapwingValueError, match="free coordinates"):
+    with pytest.raises(FlapwingValueError, match="left-out coordinates"):
         lqr_gain(az, bz, **KW, left_out=(N_AUGMENTED,))
     with pytest.raises(FlapwingValueError, match="speed_reference"):
         speed_left_out("wind")

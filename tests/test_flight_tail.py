@@ -181,27 +181,18 @@ def test_stroke_limits_keep_the_joints_in_range(tailed):
         stroke_limits(model, trim, limits=DEFAULT_LIMITS[:8])
 
 
-def test_the_tailed_orbit_is_longitudinally_stable_and_controllable():
-    """The tailed trim (R36): the orbit closes to 1e-9 at two step sizes; its only unstable
-    multiplier is the lateral spiral-like one (the tailless bird's phugoid-like pair lies
-    outside the unit circle, docs/icarus.md §8); with the stroke prescribed the bird returns
-    from e9's start (5° nose up, 0.5 m/s slow) to within 0.5° of the orbit's pitch and 0.05 m/s
-    of its speed in 40 strokes; the nine-input stroke map is controllable and its LQR stable."""
+def _assert_the_tailed_orbit_is_longitudinally_stable(analysis, dyn):
+    """The orbit's own checks: closed at two step sizes, the lateral multiplier the only
+    unstable one, the elevator an input, and the bird's return from e9's start in 40 strokes
+    with the stroke prescribed."""
     from flapwing_pin.flight.orbit import local, periodicity_defect, rotation
-    from flapwing_pin.flight.trim import analyse
 
-    model = load_prototype("icarus_tail", fixed_base=False)
-    analysis = analyse(model)
     orbit = analysis.orbit
     assert analysis.to_json()["prototype"] == "icarus_tail"
     assert max(analysis.defects.values()) < 1e-8
     unstable = [m for m in analysis.to_json()["modes"] if m["modulus"] > 1 + 1e-6]
     assert [m["kind"].split(":")[0] for m in unstable] == ["lateral"]
-    assert analysis.controllability["controllable"] and analysis.controllability["n"] == 23
-    assert np.abs(analysis.closed_loop).max() < 0.99
     assert not analysis.stroke_map.left_out_inputs
-    dyn = CompiledBodyDynamics(model, QuasiSteadyAero(model, wind=(-AIRSPEED, 0.0, 0.0)),
-                               stall_coefficients())
     law = dyn.law(orbit.frequency, orbit.parameters)
     x = retract(orbit.initial_state, np.concatenate([np.zeros(4), [-math.radians(5.0)],
                                                      np.zeros(7)]))
@@ -211,3 +202,26 @@ def test_the_tailed_orbit_is_longitudinally_stable_and_controllable():
     deviation = local(orbit.initial_state, x)
     assert abs(deviation[4]) < math.radians(0.5) and abs(deviation[6]) < 0.05
     assert periodicity_defect(dyn, orbit) < 1e-9
+
+
+@pytest.mark.slow
+def test_the_tailed_orbit_is_longitudinally_stable_and_controllable(tailed):
+    """The tailed trim (R36): the orbit closes to 1e-9 at two step sizes; its only unstable
+    multiplier is the lateral spiral-like one (the tailless bird's phugoid-like pair lies
+    outside the unit circle, docs/icarus.md §8); with the stroke prescribed the bird returns
+    from e9's start (5° nose up, 0.5 m/s slow) to within 0.5° of the orbit's pitch and 0.05 m/s
+    of its speed in 40 strokes; the nine-input stroke map is controllable and its LQR stable."""
+    from flapwing_pin.flight.trim import analyse
+
+    model = load_prototype("icarus_tail", fixed_base=False)
+    analysis = analyse(model)
+    assert analysis.controllability["controllable"] and analysis.controllability["n"] == 23
+    assert np.abs(analysis.closed_loop).max() < 0.99
+    # The compiled dynamics of the fixture: the same model, head wind and truth.
+    _assert_the_tailed_orbit_is_longitudinally_stable(analysis, tailed[3])
+
+
+def test_the_tailed_orbit_of_e9_is_longitudinally_stable(e9_analysis, tailed):
+    """The orbit checks of the test above on the orbit e9 flies about (the session's: e9's
+    analysis differs from the default one in its controller only, not in its orbit)."""
+    _assert_the_tailed_orbit_is_longitudinally_stable(e9_analysis, tailed[3])

@@ -13,6 +13,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import AIRSPEED, TAILLESS
 from scipy.integrate import solve_ivp
 
 from flapwing_pin.aero.coefficients import stall_coefficients
@@ -22,7 +23,6 @@ from flapwing_pin.errors import FlapwingValueError
 from flapwing_pin.experiment.flight import trim_for
 from flapwing_pin.experiment.run import run_experiment
 from flapwing_pin.flight.control import (
-    DEFAULT_STATE_WEIGHTS,
     LEFT_OUT_IN_AIR,
     StrokeController,
     closed_loop_multipliers,
@@ -38,7 +38,6 @@ from flapwing_pin.flight.defaults import GUST_LENGTHS
 from flapwing_pin.flight.loads import FLIGHT_GOALS
 from flapwing_pin.flight.orbit import (
     BodyDynamics,
-    CompiledBodyDynamics,
     local,
     monodromy,
     orbit_states,
@@ -49,28 +48,14 @@ from flapwing_pin.flight.stroke import StrokeTrajectory
 from flapwing_pin.flight.trim import neutral_subspace
 from flapwing_pin.model import load_prototype
 
-AIRSPEED = 11.0  # [m/s]
 STEADY = 'aero.wind={kind="steady", mean=[-11.0, 0.0, 0.0]}'
-#: e9 as it was before the tail (docs/icarus.md sections 9-11): the tailless Icarus holding
-#: its ground track with the default weights.
-TAILLESS = ['prototype="icarus"', 'flight.speed_reference="ground"',
-            "flight.state_weights=" + json.dumps(list(DEFAULT_STATE_WEIGHTS))]
 
 
-@pytest.fixture(scope="module")
-def trim():
-    model = load_prototype("icarus", fixed_base=False)
-    coefficients = stall_coefficients()
-    aero = QuasiSteadyAero(model, wind=(-AIRSPEED, 0.0, 0.0))
-    # The tailless Icarus's analysis with the default weights, as the flight experiments that
-    # fly it (TAILLESS) cache it.
-    from flapwing_pin.experiment.config import FlightConfig
-
-    flight = FlightConfig()
-    analysis = trim_for(model, aero.sections, coefficients, AIRSPEED, flight.frequency_hz,
-                        aero.rho, flight.state_weights, flight.input_weight,
-                        flight.updates_per_stroke)
-    return analysis, CompiledBodyDynamics(model, aero, coefficients)
+@pytest.fixture
+def trim(icarus_trim):
+    """The tailless Icarus's analysis with the default weights and its compiled dynamics: the
+    session's (conftest), which the flight experiments that fly it (TAILLESS) share."""
+    return icarus_trim
 
 
 def test_shooting_converges_from_the_averaged_trim(trim):
@@ -164,6 +149,7 @@ def test_updates_within_the_stroke_split_the_monodromy(trim):
     assert controllability(*reduced(az, bz, unused))["stabilisable"]
 
 
+@pytest.mark.slow
 def test_trim_command_writes_trim_json(tmp_path, capsys):
     assert main(["trim", "icarus", "--out", str(tmp_path / "t"), "--quiet"]) == 0
     data = json.loads((tmp_path / "t" / "trim.json").read_text())
@@ -183,6 +169,7 @@ def _fly(tmp_path, name, outer_loop, *settings, wind=STEADY, duration=6.0):
     return run.metrics["flight"]
 
 
+@pytest.mark.slow
 def test_outer_loop_holds_level_flight_and_without_it_the_bird_departs(tmp_path):
     """e9 (Icarus with a tail) from 5° nose up and 0.5 m/s slow, steady head wind: the goals
     hold only with the LQR."""
@@ -193,6 +180,7 @@ def test_outer_loop_holds_level_flight_and_without_it_the_bird_departs(tmp_path)
     assert any(left[key] is None or left[key] > goal for key, goal in FLIGHT_GOALS.items())
 
 
+@pytest.mark.slow
 def test_outer_loop_holds_the_goals_in_turbulence(tmp_path):
     """e9 in Dryden turbulence of σ = 0.25 m/s for 10 s: held with the periodic LQR, lost
     without the outer loop and lost with the once-per-stroke LQR (docs/icarus.md §10, §12)."""
@@ -207,6 +195,7 @@ def test_outer_loop_holds_the_goals_in_turbulence(tmp_path):
         assert not left["holds_goals"], (name, left)
 
 
+@pytest.mark.slow
 def test_e9_holds_the_goals_and_without_the_outer_loop_departs(tmp_path):
     """e9 as configured (Icarus with a tail, σ = 0.5 m/s at the standard's 10 m lengths, seed
     9, 10 s): every goal held; the same run with the outer loop off leaves them."""
@@ -315,6 +304,7 @@ def test_air_data_enters_the_decision_as_the_gust(trim):
                          air_data=lambda t, p: gust)
 
 
+@pytest.mark.slow
 def test_holding_the_airspeed_follows_the_standards_gusts(tmp_path):
     """The tailless Icarus in e9's σ = 0.5 m/s with the standard's scale lengths at 10 m (L_u =
     L_v = 67 m, L_w = 10 m) for 10 s, seed 2 (its gusts' floor, 1.2 m/s, is well above the
@@ -346,6 +336,7 @@ def test_holding_the_airspeed_follows_the_standards_gusts(tmp_path):
     assert np.all(analysis.gain[:, :, list(LEFT_OUT_IN_AIR)] == 0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("updates,bird", [(1, "tail"), (4, "tail"), (4, "tailless")])
 def test_flight_runs_agree_on_both_backends(tmp_path, updates, bird):
     """The stroke law and the outer loop in the compiled kernel: the NumPy path's run, with
@@ -363,7 +354,9 @@ def test_flight_runs_agree_on_both_backends(tmp_path, updates, bird):
     np.testing.assert_allclose(a["q_d"], b["q_d"], rtol=0, atol=1e-9)
 
 
-def test_bad_flight_input_is_refused(tmp_path):
+def test_bad_flight_input_is_refused(e9_build):
+    """Refused before any trim; accepted: e9 holding its airspeed in the standard's gusts at
+    10 m, whose trim the session's e9 builds share (e9_build)."""
     assert main(["run", "e9", "--dry-run", "--set", "flight.frequency_hz=0.0"]) == 2
     assert main(["run", "e9", "--dry-run", "--set", "flight.outer_loop=\"pid\""]) == 2
     assert main(["run", "e9", "--dry-run", "--set",
@@ -373,7 +366,6 @@ def test_bad_flight_input_is_refused(tmp_path):
     assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=7"]) == 2
     # 480 updates per stroke at 3.8 Hz: an interval of 0.55 ms, under two steps of 0.5 ms.
     assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=480"]) == 2
-    assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=8"]) == 0
     assert main(["run", "e9", "--dry-run", "--set", 'flight.speed_reference="wind"']) == 2
     assert main(["run", "e9", "--dry-run", "--set", 'flight.speed_reference="air"']) == 0
     # The standard's scale lengths come from an altitude in its range, and not with lengths.
@@ -385,3 +377,9 @@ def test_bad_flight_input_is_refused(tmp_path):
         with pytest.raises(SystemExit) as usage:
             main(["trim", "icarus", *bad])
         assert usage.value.code == 2
+
+
+@pytest.mark.slow
+def test_flight_input_with_other_updates_is_accepted():
+    """Eight updates per stroke divide the trim's 480 steps: accepted (a trim of its own)."""
+    assert main(["run", "e9", "--dry-run", "--set", "flight.updates_per_stroke=8"]) == 0

@@ -132,9 +132,11 @@ def test_floating_and_fixed_icarus_share_joint_dynamics(rng):
         np.testing.assert_allclose(free.gravity(q)[6:], mount.gravity(qj), atol=1e-13)
 
 
+@pytest.mark.parametrize("steps", [pytest.param(10000, marks=pytest.mark.slow), 1000])
 @pytest.mark.parametrize("name", ["daedalus", "larus"])
-def test_fixed_base_energy_is_conserved(name, rng):
-    """Unforced, undamped, gravity only: RK4 at 0.5 ms over 5 s keeps E = T + V constant.
+def test_fixed_base_energy_is_conserved(name, steps, rng):
+    """Unforced, undamped, gravity only: RK4 at 0.5 ms over 5 s (0.5 s in the fast tier) keeps
+    E = T + V constant.
 
     Tolerance: 1e-6 of the largest kinetic energy reached (V's zero is arbitrary).
     """
@@ -146,7 +148,7 @@ def test_fixed_base_energy_is_conserved(name, rng):
     def f(q, v):
         return v, m.forward_dynamics(q, v, tau)
 
-    dt, steps = 5e-4, 10000
+    dt = 5e-4
     e0 = m.kinetic_energy(q, v) + m.potential_energy(q)
     drift, t_max = 0.0, 0.0
     for _ in range(steps):
@@ -163,11 +165,13 @@ def test_fixed_base_energy_is_conserved(name, rng):
     assert drift <= 1e-6 * t_max, (drift, t_max)
 
 
-def test_icarus_zero_gravity_momentum_and_com(rng):
+@pytest.mark.parametrize("steps", [pytest.param(2500, marks=pytest.mark.slow), 250])
+def test_icarus_zero_gravity_momentum_and_com(steps, rng):
     """Free floating, no gravity, no external force, wing joints driven by torques.
 
-    Linear and angular momentum stay constant and the COM does not move (it starts at rest).
-    Tolerances: 1e-9 of the momentum scale m |v_tip| and 1e-9 m.
+    Linear and angular momentum stay constant and the COM does not move (it starts at rest):
+    RK4 at 0.2 ms over 0.5 s (0.05 s in the fast tier). Tolerances: 1e-9 of the momentum scale
+    m |v_tip| and 1e-9 m.
     """
     spec = fp.load_spec("icarus")
     m = fp.load_prototype(dataclasses.replace(spec, gravity=(0.0, 0.0, 0.0)))
@@ -183,7 +187,7 @@ def test_icarus_zero_gravity_momentum_and_com(rng):
         q = m.normalize(q)
         return m.configuration_rate(q, v), m.forward_dynamics(q, v, torque(t))
 
-    dt, steps, t = 2e-4, 2500, 0.0
+    dt, t = 2e-4, 0.0
     worst_h, worst_c, speed = 0.0, 0.0, 0.0
     for _ in range(steps):
         k1 = f(t, q, v)

@@ -26,19 +26,33 @@ from flapwing_pin.sim.metrics import compute_metrics, settling_time
 EXPERIMENTS = ("e1", "e2", "e3", "e4", "e5", "e6", "e7", "e8")
 
 
-@pytest.mark.parametrize("name", EXPERIMENTS)
-def test_experiments_run_end_to_end(name, tmp_path):
-    run = run_experiment(name, ["simulation.duration=0.05"], out_dir=tmp_path, progress=False)
+def _assert_run_and_folder(name, run, folder):
     assert run.result.status == "ok", run.result.message
     for f in ("result.npz", "result.json", "metrics.json"):
-        assert (tmp_path / f).is_file()
-    metrics = json.loads((tmp_path / "metrics.json").read_text())
+        assert (folder / f).is_file()
+    metrics = json.loads((folder / "metrics.json").read_text())
     for key in ("settling_time_s", "peak_torque_Nm", "steady_lift_N", "final_error_ratio",
                 "wall_time_s", "real_time_factor"):
         assert key in metrics
-    assert len(run.figures) >= 6 and all(p.stat().st_size > 5000 for p in run.figures)
     if name in ("e1", "e2", "e3", "e4"):
         assert "params_updated" in metrics and "lyapunov_max_increase" in metrics
+
+
+@pytest.mark.slow  # its figures: 2 to 4 s an experiment
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_experiments_run_end_to_end(name, tmp_path):
+    run = run_experiment(name, ["simulation.duration=0.05"], out_dir=tmp_path, progress=False)
+    _assert_run_and_folder(name, run, tmp_path)
+    assert len(run.figures) >= 6 and all(p.stat().st_size > 5000 for p in run.figures)
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_experiments_run_end_to_end_without_figures(name, tmp_path):
+    """The test above but for the figures (test_figures checks what they show)."""
+    run = run_experiment(name, ["simulation.duration=0.05"], out_dir=tmp_path, progress=False,
+                         figures=False)
+    _assert_run_and_folder(name, run, tmp_path)
+    assert not run.figures
 
 
 def test_experiment_files_follow_the_rulings():
@@ -136,12 +150,14 @@ def test_result_round_trip_and_atomic_write(tmp_path, monkeypatch):
         SimulationResult.load(tmp_path / "nothing")
 
 
-def test_divergence_stops_and_keeps_partial_series(tmp_path):
+@pytest.mark.parametrize("figures", [pytest.param(True, marks=pytest.mark.slow), False])
+def test_divergence_stops_and_keeps_partial_series(tmp_path, figures):
     """Explicit RK4 at 44 µs on e3 is just past its stability limit: the velocity grows past the
-    bound within a few dozen steps, all logged."""
+    bound within a few dozen steps, all logged. With its figures (drawn from the partial
+    series: 3 s a run) in the slow tier."""
     unstable = ["simulation.duration=0.01", "simulation.dt=4.4e-5", "simulation.log_dt=4.4e-5",
                 'simulation.integrator="rk4"']
-    run = run_experiment("e3", unstable, out_dir=tmp_path, progress=False)
+    run = run_experiment("e3", unstable, out_dir=tmp_path, progress=False, figures=figures)
     assert run.result.status == "diverged"
     assert "diverged at t =" in run.result.message and "velocity bound" in run.result.message
     assert 5 < run.result.t.size < 0.01 / 4.4e-5
@@ -149,7 +165,8 @@ def test_divergence_stops_and_keeps_partial_series(tmp_path):
     saved = SimulationResult.load(tmp_path)
     assert saved.status == "diverged" and saved.t.size == run.result.t.size
     code = cli_main(["run", "e3", "--quiet", "--out", str(tmp_path / "cli")]
-                    + [x for item in unstable for x in ("--set", item)])
+                    + [x for item in unstable for x in ("--set", item)]
+                    + ([] if figures else ["--no-figures"]))
     assert code == 1
 
 
@@ -208,6 +225,7 @@ def test_cli_help_list_and_errors(capsys):
     assert cli_main(["run", "e99", "--quiet"]) == 2
 
 
+@pytest.mark.subprocess
 def test_console_script_and_scripts_have_help():
     for cmd in ([sys.executable, "-m", "flapwing_pin.cli", "--help"],
                 [sys.executable, "scripts/build_urdf.py", "--help"]):

@@ -34,13 +34,11 @@ def serial_rows(tmp_path_factory):
     return run_sweep(load_sweep(SMOKE), out, workers=0, progress=False), out
 
 
-def test_serial_dask_and_resumed_sweeps_agree(serial_rows, tmp_path):
+def test_serial_and_resumed_sweeps_agree(serial_rows, tmp_path):
     rows, out = serial_rows
     assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
     assert read_table(out / "sweep.csv") == rows  # what is on disk is what was returned
     cfg = load_sweep(SMOKE)
-    dask_rows = run_sweep(cfg, tmp_path / "dask", workers=2, progress=False)
-    assert _strip(dask_rows) == _strip(rows)
     part = run_sweep(cfg, tmp_path / "resume", workers=0, progress=False, stop_after=3)
     assert len(part) == 3
     first_ids = {r["case_id"]: r["wall_time_s"] for r in part}
@@ -49,6 +47,14 @@ def test_serial_dask_and_resumed_sweeps_agree(serial_rows, tmp_path):
     for r in resumed:  # finished cases were not recomputed
         if r["case_id"] in first_ids:
             assert r["wall_time_s"] == first_ids[r["case_id"]]
+
+
+@pytest.mark.subprocess
+def test_dask_and_serial_sweeps_agree(serial_rows, tmp_path):
+    """A local Dask cluster (worker processes) returns the serial sweep's rows."""
+    rows, _ = serial_rows
+    dask_rows = run_sweep(load_sweep(SMOKE), tmp_path / "dask", workers=2, progress=False)
+    assert _strip(dask_rows) == _strip(rows)
 
 
 def test_seeded_draws_are_reproducible_and_stored():
@@ -114,6 +120,23 @@ def test_measurement_noise_is_seeded():
     assert not np.array_equal(a["tau"], c["tau"])
 
 
+def test_sine_gust_and_seeded_turbulence():
+    """The fast tier's share of test_wind_models: the gust's value, and the turbulence drawn
+    from a seed is the same every time (over 20 s rather than 400 s)."""
+    gust = SineGust(mean=(0.0, -5.0, 0.0), amplitude=2.0, frequency=0.5,
+                    direction=(0.0, 0.0, 2.0))
+    np.testing.assert_allclose(gust(0.5), [0.0, -5.0, 2.0 * math.sin(math.pi / 2)])
+    kw = {"mean": (0.0, -5.0, 0.0), "sigma": (1.0, 0.5, 0.25), "length": (2.0, 2.0, 2.0),
+          "duration": 20.0, "dt": 5e-3}
+    t = np.arange(0.0, 20.0, 0.05)
+    turb, again = DrydenTurbulence(seed=1, **kw), DrydenTurbulence(seed=1, **kw)
+    series = np.array([turb(x) for x in t])
+    np.testing.assert_array_equal(series, np.array([again(x) for x in t]))
+    other = DrydenTurbulence(seed=2, **kw)
+    assert not np.array_equal(series, np.array([other(x) for x in t]))
+
+
+@pytest.mark.slow
 def test_wind_models():
     gust = SineGust(mean=(0.0, -5.0, 0.0), amplitude=2.0, frequency=0.5,
                     direction=(0.0, 0.0, 2.0))
@@ -159,6 +182,7 @@ def test_standard_scale_lengths_from_altitude():
             DrydenTurbulence(**kw, **bad)
 
 
+@pytest.mark.slow
 def test_dryden_turbulence_starts_stationary():
     """Over 400 seeds the gusts' spread is σ from the first instant, also with scale lengths
     long against the airspeed (L_u/V = 6 s at the standard's 10 m lengths): the filters start

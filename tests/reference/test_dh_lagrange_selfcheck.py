@@ -181,6 +181,8 @@ def test_planar_two_link_kinematics() -> None:
 
 # ---------------------------------------------------------------------------
 # (3) identities at seeded random states of a general 5-link coupled chain
+#     (its first three links in the fast tier: each 5-link derivation takes
+#     about 12 s, each 3-link one about 1 s)
 # ---------------------------------------------------------------------------
 
 # Mixed twists: exact multiples of pi/2 (the project's chains) and generic
@@ -188,27 +190,35 @@ def test_planar_two_link_kinematics() -> None:
 ALPHAS = (np.pi / 2, -0.6, 0.0, 1.1, np.pi / 2)
 
 
-def _five_link_links() -> list[DHLink]:
+def _chain_links(count: int) -> list[DHLink]:
     rng = np.random.default_rng(5)
-    return [_random_link(rng, alpha) for alpha in ALPHAS]
+    return [_random_link(rng, alpha) for alpha in ALPHAS[:count]]
 
 
-def _four_bar_coupling() -> np.ndarray:
-    # theta_5 = -theta_4: the parallelogram four-bar of the project.
-    g = np.zeros((5, 4))
-    g[:4, :4] = np.eye(4)
-    g[4, 3] = -1.0
+def _four_bar_coupling(count: int) -> np.ndarray:
+    # theta_last = -theta_(last - 1): the parallelogram four-bar of the project.
+    g = np.zeros((count, count - 1))
+    g[: count - 1, : count - 1] = np.eye(count - 1)
+    g[count - 1, count - 2] = -1.0
     return g
 
 
-@pytest.fixture(scope="module")
-def chain():
-    return lagrange_model(_five_link_links(), _four_bar_coupling(), gravity=9.81)
+@pytest.fixture(
+    scope="module",
+    params=[pytest.param(5, marks=pytest.mark.slow, id="5-link"), pytest.param(3, id="3-link")],
+)
+def links(request) -> int:
+    return request.param
 
 
 @pytest.fixture(scope="module")
-def chain_uncoupled():
-    return lagrange_model(_five_link_links(), np.eye(5), gravity=9.81)
+def chain(links):
+    return lagrange_model(_chain_links(links), _four_bar_coupling(links), gravity=9.81)
+
+
+@pytest.fixture(scope="module")
+def chain_uncoupled(links):
+    return lagrange_model(_chain_links(links), np.eye(links), gravity=9.81)
 
 
 def _states(n_q: int, count: int = 8, seed: int = 6):
