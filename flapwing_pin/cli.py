@@ -73,7 +73,7 @@ def _positive_int(text: str) -> int:
 
 SUMMARY_HELP = (
     "The summary table: status (ok, diverged, failed, interrupted); settling [s], the time "
-    "after which every joint's position and velocity errors stay within 5 %% of their largest "
+    "after which every joint's position and velocity errors stay within 5 % of their largest "
     "initial value; pos. error last 1 s / initial, the largest position error over the last "
     "second as a percentage of the largest one at t = 0 ('—' for a run of 1 s or less); peak "
     "|τ| per joint [N m], the largest applied torque over every integration step; steady lift "

@@ -123,6 +123,14 @@ def test_another_model_coefficients_or_sections_recompute(tmp_path, counted):
     assert len(counted) == 4
 
 
+def test_a_model_read_from_its_urdf_or_its_spec_shares_the_analysis(tmp_path, counted):
+    from flapwing_pin.spec import load_spec
+
+    _cached(fp.load_prototype("icarus", fixed_base=False), tmp_path)
+    _cached(fp.load_prototype(load_spec("icarus"), fixed_base=False), tmp_path)
+    assert len(counted) == 1
+
+
 def test_a_change_of_the_code_recomputes(tmp_path, counted, monkeypatch):
     model = fp.load_prototype("icarus", fixed_base=False)
     _cached(model, tmp_path)

@@ -57,7 +57,8 @@ def cache_key(model, sections, coefficients, **inputs) -> str:
     described = {
         "format": FORMAT,
         "code": _source_digest(),
-        "model": model.describe(),
+        # The model's dynamics, not where it was read from (a name, a URDF, a spec).
+        "model": {k: v for k, v in model.describe().items() if k != "source"},
         "sections": [dataclasses.asdict(s) if dataclasses.is_dataclass(s) else repr(s)
                      for s in sections],
         "coefficients": coefficients.describe(),

@@ -33,6 +33,8 @@ from pathlib import Path
 import numba
 from numba import njit
 
+from .._cache import user_cache_folder
+
 _HERE = Path(__file__).resolve().parent
 
 
@@ -76,8 +78,7 @@ def cache_folder() -> Path:
     override = os.environ.get("FLAPWING_KERNEL_CACHE")
     if override:
         return Path(override) / name
-    user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "flapwing_pin"
-    for base in (_HERE / "__pycache__", user,
+    for base in (_HERE / "__pycache__", user_cache_folder(),
                  Path(tempfile.gettempdir()) / f"flapwing_pin-{_user_id()}"):
         if _writable(base / name):
             return base / name
