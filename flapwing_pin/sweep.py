@@ -59,7 +59,7 @@ from .schema import (
     validate,
 )
 from .sim.metrics import compute_metrics
-from .sim.store import atomic_write_text, writable_folder
+from .sim.store import atomic_write_bytes, atomic_write_text, writable_folder
 
 log = logging.getLogger(__name__)
 TABLE = "sweep.csv"
@@ -327,6 +327,8 @@ def read_table(path) -> list[dict]:
 def _parse(text):
     if text == "":
         return None
+    if text.startswith("'") and text[1:].startswith(FORMULA_START):
+        return text[1:]  # text written behind an apostrophe (see _cell)
     try:
         value = float(text)
     except ValueError:
@@ -340,20 +342,30 @@ def write_table(path, rows: list[dict]) -> None:
     for row in rows:
         columns += [k for k in row if k not in columns]
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    # RFC 4180 line ends: the writer then also quotes a cell holding a bare carriage return.
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\r\n")
     writer.writeheader()
     for row in sorted(rows, key=lambda r: r["index"]):
         writer.writerow({k: _cell(row.get(k)) for k in columns})
-    atomic_write_text(Path(path), buf.getvalue())
+    atomic_write_bytes(Path(path), buf.getvalue().encode("utf-8"))  # the line ends as written
+
+
+# A cell a spreadsheet would read as a formula (OWASP's CSV injection): text starting so is
+# written behind an apostrophe, which spreadsheets show as text and read_table removes.
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 
 
 def _cell(value):
     if value is None:
         return ""
+    if isinstance(value, bool):
+        return str(value)
     if isinstance(value, float):
         return repr(value) if math.isfinite(value) else ""
     if isinstance(value, (list, tuple)):
         return json.dumps(value)
+    if isinstance(value, str) and value.startswith(FORMULA_START):
+        return "'" + value
     return value
 
 
