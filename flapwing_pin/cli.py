@@ -3,10 +3,10 @@
 Verbs: ``list``, ``info``, ``show``, ``run``, ``report``, ``sweep``, ``demo``, ``view``,
 ``play``, ``export-html``, ``export-csv``, ``trim``. Every verb has ``--help`` and ``--quiet``.
 
-Exit status: 0 success; 1 a simulation diverged, failed or was interrupted by its own checks;
-2 bad input (one line on standard error, before any simulation work); 3 an internal error (the
-traceback is written to a log file whose path is printed); 130 Ctrl-C, 143 SIGTERM (a run
-stops as on Ctrl-C and keeps its samples).
+Exit status: 0 success; 1 a simulation diverged, failed or was interrupted by its own checks
+(for ``sweep``: a case failed); 2 bad input (one line on standard error, before any simulation
+work); 3 an internal error (the traceback is written to a log file whose path is printed); 130
+Ctrl-C, 143 SIGTERM (a run stops as on Ctrl-C and keeps its samples).
 """
 
 from __future__ import annotations
@@ -266,13 +266,20 @@ def cmd_sweep(args) -> int:
     counts = {}
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
-    print(f"{len(rows)} cases: " + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())))
+    print(f"{len(rows)} case{'' if len(rows) == 1 else 's'}: "
+          + ", ".join(f"{n} {s}" for s, n in sorted(counts.items())))
     flights = [r for r in rows if r.get("holds_goals") is not None]
     if flights:
         held = sum(r["holds_goals"] in (True, "True") for r in flights)
         print(f"flight goals held in {held} of {len(flights)} cases "
               f"({100 * held / len(flights):.0f} %)")
-    _say(args, f"wrote {out / 'sweep.csv'} and {len(plots)} summary plots")
+    _say(args, f"wrote {out / 'sweep.csv'} and {len(plots)} summary "
+               f"plot{'' if len(plots) == 1 else 's'}")
+    failed = counts.get("failed", 0)
+    if failed:
+        print(f"error: {failed} of {len(rows)} cases failed (their rows in sweep.csv say why; "
+              "--retry-failed reruns them)", file=sys.stderr)
+        return EXIT_DIVERGED
     return 0
 
 

@@ -578,6 +578,11 @@ def load_spec(name_or_path) -> PrototypeSpec:
                 f"unknown prototype {str(name_or_path)!r}: expected one of "
                 f"{list(PROTOTYPE_NAMES)} or the path of a .toml data file"
             )
+        if path.suffix.lower() == ".urdf":
+            raise FlapwingValueError(
+                f"{path} is a URDF: a prototype data file (.toml) is needed here, since a URDF "
+                "has no aerodynamic sections or home pose (flapwing info and load_prototype "
+                "read a URDF; scripts/build_urdf.py writes one from a data file)")
     return spec_from_dict(read_toml(path, "prototype data file"), source=str(path))
 
 

@@ -1,0 +1,46 @@
+"""What a new user trips on: a sweep whose cases fail, a URDF given as an experiment's
+prototype, and the summary's grammar."""
+
+import pytest
+
+from flapwing_pin.cli import main as cli_main
+from flapwing_pin.errors import FlapwingValueError
+from flapwing_pin.experiment import build_simulation, load_experiment
+from flapwing_pin.spec import PROTOTYPE_DIR
+
+URDF = PROTOTYPE_DIR.parent / "urdf" / "daedalus.urdf"
+
+
+def _sweep(tmp_path, grid: str):
+    path = tmp_path / "s.toml"
+    path.write_text(f'base = "e3"\nset = ["simulation.duration=0.01"]\n[grid]\n{grid}\n',
+                    encoding="utf-8")
+    return path
+
+
+def test_a_sweep_with_failed_cases_exits_1_and_says_how_many(tmp_path, capsys):
+    path = _sweep(tmp_path, '"trajectory.flap_joint" = ["theta2", "theta9", "theta8"]')
+    code = cli_main(["sweep", str(path), "--workers", "0", "--out", str(tmp_path / "o"),
+                     "--quiet"])
+    captured = capsys.readouterr()
+    assert code == 1
+    assert "2 of 3 cases failed" in captured.err
+    assert "3 cases: 2 failed, 1 ok" in captured.out
+
+
+def test_a_sweep_whose_cases_all_run_exits_0_and_counts_its_plot(tmp_path, capsys):
+    path = _sweep(tmp_path, '"aero.rho" = [1.2]')
+    assert cli_main(["sweep", str(path), "--workers", "0", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "1 case: 1 ok" in out and "and 1 summary plot\n" in out
+
+
+def test_a_urdf_as_an_experiment_prototype_is_refused_by_name(tmp_path):
+    with pytest.raises(FlapwingValueError, match=r"is a URDF: a prototype data file \(.toml\)"):
+        build_simulation(load_experiment("e3", [("prototype", str(URDF))]))
+
+
+def test_the_cli_refuses_a_urdf_prototype_with_exit_2(tmp_path, capsys):
+    code = cli_main(["run", "e3", "--duration", "0.01", "--set", f'prototype="{URDF}"',
+                     "--out", str(tmp_path / "o")])
+    assert code == 2 and "is a URDF" in capsys.readouterr().err
