@@ -21,6 +21,7 @@ from .store import (
     ResultFolder,
     atomic_write_text,
     json_text,
+    refuse_result_file,
     verify,
 )
 
@@ -111,10 +112,10 @@ class SimulationResult:
             columns.append(flat)
             names += ([name] if data.ndim == 1 else
                       [f"{name}[{i}]" for i in range(flat.shape[1])])
+        path = refuse_result_file(path)
         buf = io.StringIO()
         np.savetxt(buf, np.hstack(columns), delimiter=",", fmt="%.17g",
                    header=",".join(names), comments="")
-        path = Path(path)
         atomic_write_text(path, buf.getvalue())
         return path
 

@@ -304,6 +304,29 @@ def json_text(data) -> str:
         raise FlapwingValueError(f"cannot write the result's record as JSON: {err}") from err
 
 
+def refuse_result_file(path) -> Path:
+    """``path``, unless it is one of a saved result's own files (a :class:`FlapwingValueError`).
+
+    A derived file (an animation, a CSV table) written over a file the result's manifest lists
+    would break the result for good: every reader would then refuse the folder.
+    """
+    path = Path(path)
+    meta = path.parent / RESULT_JSON
+    if path.name == RESULT_JSON and meta.is_file():
+        listed = True
+    else:
+        try:
+            listed = path.name in json.loads(meta.read_text(encoding="utf-8"))["files"]
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+            listed = False  # no result there (or not one this could read): nothing to break
+    if listed:
+        raise FlapwingValueError(
+            f"{path} is part of the result in {path.parent} (its {RESULT_JSON} lists it): "
+            "writing it would break the result; choose another file (export-html -o, "
+            "export-csv --out)")
+    return path
+
+
 def verify(folder) -> tuple[dict, dict]:
     """``(meta, series)`` of the result in ``folder``, checked against its manifest.
 

@@ -34,7 +34,7 @@ from meshcat.commands import SetProperty, SetTransform
 from .._validate import positive_number
 from ..errors import FlapwingTypeError
 from ..model import RobotModel, load_prototype
-from ..sim.store import atomic_write_text
+from ..sim.store import atomic_write_text, refuse_result_file
 from .drawing import (
     ARROW_KINDS,
     AXES_FRACTION,
@@ -599,7 +599,7 @@ class Viewer:
         it paused at simulated time 0.5 s. A legend names the arrows with their one scale
         [m/N] and reads the simulated time. Written to a temporary file, then renamed.
         """
-        path = Path(path)
+        path = refuse_result_file(path)
         _, replay, speed = self._set_animation(result, fps, speed, frames, True)
         html = self.static_html()
         experiment = (replay.result.config or {}).get("experiment") or {}
@@ -626,6 +626,7 @@ def export_html(result, path, *, fps: float = 30.0, speed: float = 1.0,
     check_speed(speed)
     check_fps(fps)
     check_force_scale(force_scale)
+    refuse_result_file(path)  # before the server starts
     replay = result if isinstance(result, ResultReplay) else ResultReplay(result)
     replay.frame_count(fps=fps, speed=speed, frames=frames)
     with Viewer(replay.model, force_scale=force_scale) as viewer:
