@@ -49,3 +49,34 @@ def test_export_html_of_a_run_with_its_animation_keeps_the_result(folder, tmp_pa
     assert (html / "animation.html").read_bytes() == before
     SimulationResult.load(html)
     assert cli_main(["export-html", str(html), "-o", str(tmp_path / "again.html")]) == 0
+
+
+def test_a_rerun_keeps_the_files_that_are_not_the_results(folder):
+    (folder / "notes.txt").write_text("mine")
+    assert cli_main(["export-csv", str(folder), "--quiet"]) == 0
+    (folder / "analysis").mkdir()
+    (folder / "analysis" / "fit.py").write_text("print(1)")
+    assert cli_main(["run", "e3", "--duration", "0.03", "--out", str(folder), "--quiet",
+                     "--no-figures"]) == 0
+    assert (folder / "notes.txt").read_text() == "mine"
+    assert (folder / "series.csv").is_file()
+    assert (folder / "analysis" / "fit.py").read_text() == "print(1)"
+    result = SimulationResult.load(folder)
+    assert result.t[-1] == pytest.approx(0.03)
+
+
+def test_a_rerun_replaces_the_earlier_results_own_files(folder):
+    assert cli_main(["run", "e3", "--duration", "0.02", "--out", str(folder), "--quiet"]) == 0
+    assert list(folder.glob("*.png"))  # figures this time
+    assert cli_main(["run", "e3", "--duration", "0.02", "--out", str(folder), "--quiet",
+                     "--no-figures"]) == 0
+    assert not list(folder.glob("*.png"))  # they were the earlier result's
+
+
+def test_a_foreign_file_named_like_a_new_results_file_gives_way_with_a_warning(folder,
+                                                                                   caplog):
+    (folder / "joint_errors.png").write_bytes(b"my picture")
+    assert cli_main(["run", "e3", "--duration", "0.02", "--out", str(folder)]) == 0
+    assert (folder / "joint_errors.png").read_bytes() != b"my picture"
+    assert "replaces a file of that name" in caplog.text
+    SimulationResult.load(folder)

@@ -29,6 +29,7 @@ import ctypes
 import hashlib
 import io
 import json
+import logging
 import os
 import re
 import shutil
@@ -40,6 +41,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FlapwingValueError, ModelFileError
+
+log = logging.getLogger(__name__)
 
 RESULT_JSON = "result.json"
 RESULT_NPZ = "result.npz"
@@ -256,10 +259,43 @@ class ResultFolder:
                                  "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}}
         text = json.dumps({**manifest, **meta}, indent=2, default=_json_default)
         atomic_write_text(self.file(RESULT_JSON), text)
+        self._keep_foreign_files()
         os.chmod(self.path, FOLDER_MODE)
         self._swap()
         self._done = True
         return self.target
+
+    def _keep_foreign_files(self) -> None:
+        """Carry the earlier folder's files that are not its result's into the new one.
+
+        A user's notes, an ``export-csv`` table beside the result: whatever the earlier
+        manifest does not list survives the rerun. Files are hard-linked (copied where links
+        are not offered) and folders copied, so until the swap both folders hold them. A
+        foreign file named like one of the new result's files gives way to it, with a warning.
+        """
+        target = self.target
+        if not target.is_dir():
+            return
+        try:
+            listed = set(json.loads((target / RESULT_JSON).read_text(encoding="utf-8"))["files"])
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+            return  # an empty folder, or no result record to tell foreign files by
+        for entry in sorted(target.iterdir()):
+            name = entry.name
+            if name in listed or name == RESULT_JSON or name.startswith("."):
+                continue
+            new = self.path / name
+            if new.exists():
+                log.warning("%s: the new result's %s replaces a file of that name that was not "
+                            "the earlier result's", target, name)
+                continue
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.copytree(entry, new, symlinks=True)
+                continue
+            try:
+                os.link(entry, new, follow_symlinks=False)
+            except OSError:
+                shutil.copy2(entry, new, follow_symlinks=False)
 
     def _swap(self) -> None:
         target = self.target
