@@ -26,6 +26,7 @@ points.
 from __future__ import annotations
 
 import ctypes
+import errno
 import hashlib
 import io
 import json
@@ -191,7 +192,7 @@ def recover(target) -> None:
             match = pattern.match(entry.name)
             if match is None or match["name"] != target.name:
                 continue
-            if _pid_alive(int(match["pid"])) and int(match["pid"]) != os.getpid():
+            if _pid_alive(int(match["pid"])):  # a live writer, this process's included
                 continue
             if pattern is _OLD and not target.exists():
                 os.rename(entry, target)
@@ -300,9 +301,16 @@ class ResultFolder:
     def _swap(self) -> None:
         target = self.target
         if not target.exists():
-            os.rename(self.path, target)
-            checkpoint("renamed the new result into place")
-            return
+            try:
+                os.rename(self.path, target)
+            except OSError as err:
+                # Another writer's result came first (two first runs into one --out): this
+                # one replaces it, as a rerun would.
+                if err.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                    raise
+            else:
+                checkpoint("renamed the new result into place")
+                return
         if _exchange(self.path, target):
             checkpoint("exchanged the new result with the earlier one")
             shutil.rmtree(self.path)
@@ -363,8 +371,15 @@ def refuse_result_file(path) -> Path:
     return path
 
 
+RETRY_PAUSE = 0.05  # [s] before a reader reads a folder again that did not match its manifest
+
+
 def verify(folder) -> tuple[dict, dict]:
     """``(meta, series)`` of the result in ``folder``, checked against its manifest.
+
+    A reader that meets a folder in the middle of a rewrite (the record of one run, the files
+    of the next) would call a healthy folder damaged: a folder that does not match its manifest
+    is read once more, after a short pause, before it is refused.
 
     Raises
     ------
@@ -372,6 +387,14 @@ def verify(folder) -> tuple[dict, dict]:
         No result, an older format, or a file missing, truncated or altered (the message says
         which).
     """
+    try:
+        return _verify_once(folder)
+    except ModelFileError:
+        time.sleep(RETRY_PAUSE)
+    return _verify_once(folder)
+
+
+def _verify_once(folder) -> tuple[dict, dict]:
     folder = Path(folder)
     meta_path = folder / RESULT_JSON
     if not meta_path.is_file():
