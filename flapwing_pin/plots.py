@@ -52,19 +52,24 @@ def save_figure(fig: Figure, path: Path) -> Path:
     return path
 
 
+def plain(text: str) -> str:
+    """``text`` from a data file as Matplotlib draws it literally (no ``$…$`` maths)."""
+    return str(text).replace("$", r"\$")
+
+
 def _joint_labels(result):
     names = result.config.get("joint_names")
     n = result["q_d"].shape[1]
-    return names if names else [f"θ{i + 1}" for i in range(n)]
+    return [plain(x) for x in names] if names else [f"θ{i + 1}" for i in range(n)]
 
 
 def run_title(result: SimulationResult, what: str) -> str:
     """``"<experiment>: <what>"``, with how the run ended when it did not finish."""
     exp = result.config.get("experiment") or {}
     name = exp.get("name") or result.config.get("prototype") or "run"
-    title = f"{name}: {what}"
+    title = f"{plain(name)}: {what}"
     if result.status != "ok":
-        title += f" ({result.message.split(':', 1)[0]})"
+        title += f" ({plain(result.message.split(':', 1)[0])})"
     return title
 
 
@@ -127,7 +132,7 @@ def _lift_figure(result, names):
             ax.plot(t[mask], result["lift"][mask, i], label="lift L (true)")
             ax.plot(t[mask], result["lift_hat"][mask, i], ls="--",
                     label=r"estimated lift $\hat L$")
-            ax.set_ylabel(f"lift on {names[i]} [N]")
+            ax.set_ylabel(f"lift on {names[i]} [N]")  # names: plain() already
             if row == 0:
                 ax.set_title(f"{which} second")
             if row == len(active) - 1:
@@ -156,7 +161,7 @@ def _parameter_figure(result, layout, omega_true):
             block = err[:, layout.block(i, kind)]
             for j in range(block.shape[1]):
                 ax.plot(t, block[:, j], color=mappable.to_rgba(nodes[j]), lw=0.9)
-            ax.set_ylabel(f"{layout.section_names[i]} [–]")
+            ax.set_ylabel(f"{plain(layout.section_names[i])} [–]")
             if row == 0:
                 ax.set_title(f"{word} coefficients " + r"$\Omega - \hat\Omega$")
             if row == len(sections) - 1:
@@ -229,8 +234,8 @@ def result_figures(result: SimulationResult, section_names=None, layout=None) ->
                 fig.axes[0].set_ylabel(f"V [{unit}], log")
             figs["lyapunov"] = fig
         if "alpha" in result.series:
-            names = section_names or [f"section {i + 1}"
-                                      for i in range(result["alpha"].shape[1])]
+            names = ([plain(x) for x in section_names] if section_names else
+                     [f"section {i + 1}" for i in range(result["alpha"].shape[1])])
             figs["angle_of_attack"] = _series_figure(result, result["alpha"], names,
                                                      r"angle of attack $\alpha$ [deg]",
                                                      "angle of attack per section", DEG)

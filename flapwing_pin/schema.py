@@ -43,6 +43,9 @@ Vector3 = tuple[Number, Number, Number]
 Positive = Annotated[StrictFloat, Field(gt=0.0)]
 # Names that become folder names and page titles: no separators, no markup.
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+# A name becomes a folder name (with a hidden writer's prefix and suffix around it): kept well
+# inside the 255 bytes a file name may have.
+NAME_MAX_LENGTH = 100
 
 
 def setting(default=dataclasses.MISSING, doc: str = "", unit: str = "", *,

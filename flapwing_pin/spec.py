@@ -19,7 +19,17 @@ from pydantic.dataclasses import dataclass as schema
 
 from ._toml import read_toml
 from .errors import FlapwingValueError, ModelFileError
-from .schema import NAME_PATTERN, STRICT, Number, Positive, Text, Vector3, setting, validate
+from .schema import (
+    NAME_MAX_LENGTH,
+    NAME_PATTERN,
+    STRICT,
+    Number,
+    Positive,
+    Text,
+    Vector3,
+    setting,
+    validate,
+)
 
 PROTOTYPE_DIR = Path(__file__).parent / "prototypes"
 PROTOTYPE_NAMES = ("daedalus", "larus", "icarus", "icarus_tail")
@@ -453,7 +463,8 @@ class BodyFile:
 class PrototypeFile:
     """A prototype data file (``flapwing_pin/prototypes/*.toml``)."""
 
-    name: Text = setting(doc="prototype name", pattern=NAME_PATTERN)
+    name: Text = setting(doc="prototype name", pattern=NAME_PATTERN,
+                         max_length=NAME_MAX_LENGTH)
     chains: tuple[ChainFile, ...] = setting(doc="serial chains", min_length=1)
     description: Text = setting("", "one line")
     base: Literal["fixed", "floating"] = setting("fixed", "fixed or floating base")

@@ -48,6 +48,7 @@ from ._toml import read_toml
 from .errors import FlapwingError, FlapwingValueError, ModelFileError
 from .experiment import build_simulation, load_experiment
 from .schema import (
+    NAME_MAX_LENGTH,
     NAME_PATTERN,
     STRICT,
     Integer,
@@ -132,7 +133,8 @@ class SweepFile:
     """
 
     base: Text = setting(doc="the experiment every case starts from (a name or a path)")
-    name: Text = setting("sweep", "the sweep's name (its output folder)", pattern=NAME_PATTERN)
+    name: Text = setting("sweep", "the sweep's name (its output folder)",
+                         pattern=NAME_PATTERN, max_length=NAME_MAX_LENGTH)
     description: Text = setting("", "one line")
     set: tuple[Text, ...] = setting((), "overrides common to every case (KEY=VALUE)")
     grid: dict[str, tuple[Any, ...]] = setting(default_factory=dict,

@@ -25,6 +25,7 @@ from ..aero.wind import DrydenTurbulence, SineGust, low_altitude_lengths
 from ..errors import FlapwingValueError
 from ..flight import defaults as _FLIGHT
 from ..schema import (
+    NAME_MAX_LENGTH,
     NAME_PATTERN,
     STRICT,
     Flag,
@@ -389,7 +390,8 @@ class UncertaintyConfig:
 class ExperimentConfig:
     """A whole run: prototype, time stepping, reference, aerodynamics, controller."""
 
-    name: Text = setting("experiment", "the run's name (its output folder)", pattern=NAME_PATTERN)
+    name: Text = setting("experiment", "the run's name (its output folder)",
+                         pattern=NAME_PATTERN, max_length=NAME_MAX_LENGTH)
     title: Text = setting("", "a one-line title")
     thesis: Text = setting("", "where in the thesis")
     prototype: Text = setting(doc="daedalus, larus, icarus, icarus_tail, or a .toml path "

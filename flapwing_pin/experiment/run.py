@@ -54,6 +54,21 @@ class ProgressBar:
         self._bar.close()
 
 
+def _figures(result, folder, sim, layout) -> list:
+    """The run's figures; a failure to draw them is reported and never loses the run."""
+    from ..plots import plot_result  # matplotlib: imported when figures are drawn
+
+    names = [s.name for s in sim.plant.aero.sections] if sim.plant.aero else None
+    try:
+        return plot_result(result, folder, section_names=names, layout=layout)
+    except Exception as err:  # noqa: BLE001 - a figure must not cost the simulation
+        for stale in Path(folder).glob("*.png"):
+            stale.unlink()  # no half set of figures under the result's manifest
+        log.warning("the figures could not be drawn (%s: %s); the result and metrics are "
+                    "saved without them", type(err).__name__, err)
+        return []
+
+
 def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
                    figures=True, html=False, refine_start=False, observer=None,
                    speed=None) -> ExperimentRun:
@@ -93,10 +108,7 @@ def run_experiment(name_or_path, overrides=(), out_dir=None, progress=True,
         write_metrics(metrics, out.path)
         paths = []
         if figures and result.t.size > 0:  # a run stopped at its first step too
-            from ..plots import plot_result  # matplotlib: imported when figures are drawn
-
-            names = [s.name for s in sim.plant.aero.sections] if sim.plant.aero else None
-            paths = plot_result(result, out.path, section_names=names, layout=layout)
+            paths = _figures(result, out.path, sim, layout)
         if html and result.t.size > 1:
             from ..viewer import export_html
 
