@@ -15,6 +15,7 @@ import argparse
 import logging
 import math
 import os
+import re
 import signal
 import sys
 from pathlib import Path
@@ -107,6 +108,17 @@ def _summary_table(rows) -> str:
     return "\n".join(out)
 
 
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
+def _printable(text) -> str:
+    """Text read from a file, its control characters (ANSI escapes too) shown as hex escapes.
+
+    A data file's description or name must not move the cursor, recolour or clear a terminal.
+    """
+    return _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", str(text))
+
+
 def _say(args, *lines) -> None:
     """Print notes and file listings, unless ``--quiet``."""
     if not getattr(args, "quiet", False):
@@ -122,7 +134,8 @@ def cmd_list(args) -> int:
 
     print("experiments:")
     for e in list_experiments():
-        print(f"  {e['name']:<6} {e['title']}  [{e['thesis']}]")
+        print(f"  {_printable(e['name']):<6} {_printable(e['title'])}  "
+              f"[{_printable(e['thesis'])}]")
     print("prototypes:")
     for name in PROTOTYPE_NAMES:
         print(f"  {name}")
@@ -145,8 +158,9 @@ def cmd_info(args) -> int:
                     f"--q needs {model.n_joints} joint angles for {model.name} "
                     f"({', '.join(model.joint_names)}), got {len(args.q)}")
             q[-model.n_joints:] = np.radians(args.q)
-        print(f"== {model!r}: {spec.description if spec is not None else model.source}")
-        print(f"   joints (independent): {', '.join(model.joint_names)}")
+        print(_printable(f"== {model!r}: "
+                         f"{spec.description if spec is not None else model.source}"))
+        print(f"   joints (independent): {_printable(', '.join(model.joint_names))}")
         if spec is None:
             print("   (a URDF without a prototype data file: no sections, no data-file values)")
             print(f"   M(q) at q = {np.degrees(q[-model.n_joints:]).round(2).tolist()} deg:")
@@ -156,12 +170,13 @@ def cmd_info(args) -> int:
         for link in spec.links:
             kind = (f"mimic {link.mimic.multiplier:+g}·{link.mimic.joint}" if link.mimic
                     else "actuated")
-            print(f"   {link.name:<12} joint {link.joint:<12} {kind:<18} mass {link.mass:.4g} kg")
+            print(_printable(f"   {link.name:<12} joint {link.joint:<12} {kind:<18} "
+                             f"mass {link.mass:.4g} kg"))
         if spec.body is not None:
-            print(f"   {spec.body.name:<12} (floating body)                  mass "
-                  f"{spec.body.mass:.4g} kg")
-        print(f"   total mass {spec.mass:.4g} kg; sections: "
-              + ", ".join(f"{s.name} ({s.area:g} m²)" for s in spec.sections))
+            print(_printable(f"   {spec.body.name:<12} (floating body)                  "
+                             f"mass {spec.body.mass:.4g} kg"))
+        print(_printable(f"   total mass {spec.mass:.4g} kg; sections: "
+                         + ", ".join(f"{s.name} ({s.area:g} m²)" for s in spec.sections)))
         print(f"   M(q) at q = {np.degrees(q[-model.n_joints:]).round(2).tolist()} deg:")
         print(model.mass_matrix(q))
         print()

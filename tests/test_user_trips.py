@@ -44,3 +44,14 @@ def test_the_cli_refuses_a_urdf_prototype_with_exit_2(tmp_path, capsys):
     code = cli_main(["run", "e3", "--duration", "0.01", "--set", f'prototype="{URDF}"',
                      "--out", str(tmp_path / "o")])
     assert code == 2 and "is a URDF" in capsys.readouterr().err
+
+
+def test_control_characters_from_a_data_file_are_not_printed_raw(tmp_path, capsys):
+    text = (PROTOTYPE_DIR / "daedalus.toml").read_text(encoding="utf-8")
+    line = next(x for x in text.splitlines() if x.startswith("description"))
+    hostile = 'description = "wing \\u001b[2J\\u001b[31mred\\u0007"'
+    (tmp_path / "p.toml").write_text(text.replace(line, hostile), encoding="utf-8")
+    assert cli_main(["info", str(tmp_path / "p.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\x07" not in out
+    assert "\\x1b[2J" in out and "red" in out
