@@ -32,7 +32,13 @@ from flapwing_pin.sim import (
     SimulationSettings,
     thesis_flapping,
 )
-from flapwing_pin.sim.store import RESULT_JSON, RESULT_NPZ, recover
+from flapwing_pin.sim.store import (
+    RECORD_SHA256,
+    RESULT_JSON,
+    RESULT_NPZ,
+    record_digest,
+    recover,
+)
 from flapwing_pin.sweep import load_sweep, read_table, run_sweep
 from flapwing_pin.viewer.viewer import page_title
 
@@ -385,7 +391,12 @@ def test_a_result_naming_markup_is_refused_before_export(tmp_path, flapwing):
     record["config"]["experiment"]["name"] = "</title><script>alert(1)</script>"
     (out / RESULT_JSON).write_text(json.dumps(record))
     code, _, err = flapwing("export-html", out, "-o", tmp_path / "a.html")
-    assert code == 2 and "name" in err
+    assert code == 2 and "changed after the run wrote it" in err  # the record's own digest
+    # A forged record whose digest was recomputed: the name itself is refused.
+    record[RECORD_SHA256] = record_digest(record)
+    (out / RESULT_JSON).write_text(json.dumps(record))
+    code, _, err = flapwing("export-html", out, "-o", tmp_path / "a.html")
+    assert code == 2 and "name" in err and "not a valid name" in err
     assert not (tmp_path / "a.html").exists()
 
 

@@ -67,3 +67,31 @@ def test_a_damaged_folder_is_still_refused_after_the_second_read(tmp_path, resul
     npz.write_bytes(npz.read_bytes()[:-10])
     with pytest.raises(ModelFileError, match="was cut or replaced"):
         SimulationResult.load(tmp_path / "run")
+
+
+@pytest.mark.parametrize(("key", "value"), [("status", "ok"), ("message", "fine"),
+                                             ("wall_time_s", 0.001)])
+def test_a_hand_edited_record_is_refused(tmp_path, results, key, value):
+    import json
+
+    short, _ = results
+    short.save(tmp_path / "run")
+    meta = tmp_path / "run" / "result.json"
+    record = json.loads(meta.read_text())
+    record[key] = value if record.get(key) != value else "changed"
+    meta.write_text(json.dumps(record, indent=2))
+    with pytest.raises(ModelFileError, match="was changed after the run wrote it"):
+        SimulationResult.load(tmp_path / "run")
+
+
+def test_an_edited_configuration_is_refused(tmp_path, results):
+    import json
+
+    short, _ = results
+    short.save(tmp_path / "run")
+    meta = tmp_path / "run" / "result.json"
+    record = json.loads(meta.read_text())
+    record["config"]["settings"]["duration"] = 99.0
+    meta.write_text(json.dumps(record))
+    with pytest.raises(ModelFileError, match="was changed after the run wrote it"):
+        SimulationResult.load(tmp_path / "run")

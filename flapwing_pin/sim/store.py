@@ -48,7 +48,8 @@ log = logging.getLogger(__name__)
 RESULT_JSON = "result.json"
 RESULT_NPZ = "result.npz"
 FORMAT = "flapwing_pin result"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3  # 3: result.json carries the SHA-256 of its own record
+RECORD_SHA256 = "record_sha256"
 FILE_MODE = 0o644  # mkstemp makes 0600 files; results are meant to be shared
 FOLDER_MODE = 0o755
 
@@ -258,8 +259,9 @@ class ResultFolder:
         manifest = {"format": FORMAT, "format_version": FORMAT_VERSION, "files": files,
                     "identity": {"run_id": uuid.uuid4().hex,
                                  "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}}
-        text = json.dumps({**manifest, **meta}, indent=2, default=_json_default)
-        atomic_write_text(self.file(RESULT_JSON), text)
+        record = json.loads(json.dumps({**manifest, **meta}, default=_json_default))
+        record[RECORD_SHA256] = record_digest(record)
+        atomic_write_text(self.file(RESULT_JSON), json.dumps(record, indent=2))
         self._keep_foreign_files()
         os.chmod(self.path, FOLDER_MODE)
         self._swap()
@@ -437,4 +439,15 @@ def _verify_once(folder) -> tuple[dict, dict]:
         if name not in series or list(series[name].shape) != list(shape):
             raise ModelFileError(f"{folder}: series {name!r} does not have the manifest's "
                                  f"shape {shape}")
+    if meta.get(RECORD_SHA256) != record_digest(meta):
+        raise ModelFileError(f"{meta_path} was changed after the run wrote it (the SHA-256 of "
+                             "its record does not match): its status, configuration or "
+                             "manifest cannot be trusted; run it again")
     return meta, series
+
+
+def record_digest(record: dict) -> str:
+    """SHA-256 of a result record's canonical JSON, without its own digest."""
+    body = {k: v for k, v in record.items() if k != RECORD_SHA256}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
