@@ -55,6 +55,7 @@ from .schema import (
     Number,
     Positive,
     Text,
+    as_dict,
     schema_rows,
     setting,
     validate,
@@ -376,9 +377,15 @@ STATE = "sweep.json"
 
 
 def sweep_digest(cfg: dict) -> str:
-    """SHA-256 of what defines a sweep's cases (its base, overrides, grid and draws)."""
-    keys = ("base", "set", "grid", "random")
-    return hashlib.sha256(json.dumps({k: cfg.get(k) for k in keys}, sort_keys=True,
+    """SHA-256 of what defines a sweep's cases: its resolved base, grid and draws.
+
+    The base is the base file's contents with the common overrides (not its path). Every case
+    is that configuration with its typed patches, so an edit of the base file between a run
+    and its resume changes the digest.
+    """
+    base = cfg.get(BASE_CONFIG) or load_experiment(cfg["base"], list(cfg.get("set", [])))
+    defined = {"base": as_dict(base), "grid": cfg.get("grid"), "random": cfg.get("random")}
+    return hashlib.sha256(json.dumps(defined, sort_keys=True,
                                      default=str).encode()).hexdigest()
 
 
@@ -388,10 +395,12 @@ def _claim_folder(out: Path, cfg: dict, total: int) -> None:
     digest = sweep_digest(cfg)
     if state.is_file():
         try:
-            held = json.loads(state.read_text(encoding="utf-8")).get("sweep_sha256")
-        except (OSError, ValueError):
-            held = None
-        if held is not None and held != digest:
+            held = json.loads(state.read_text(encoding="utf-8"))["sweep_sha256"]
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+            raise FlapwingValueError(
+                f"{state} is damaged, so {out} cannot be told apart from another sweep's "
+                "results; give a new --out, or delete the folder") from None
+        if held != digest:
             raise FlapwingValueError(
                 f"{out} holds the results of another sweep (its sweep file differs from "
                 f"{cfg.get('name', 'this one')!r}); give a new --out to start this sweep, or "
