@@ -82,7 +82,50 @@ SUMMARY_HELP = (
     "time.")
 
 
-def _summary_table(rows) -> str:
+def _summary(run) -> str:
+    """The summary table of one run, what its dashes mean, and a flight's goals."""
+    metrics = run.metrics
+    lines = [_summary_table([(run.name, metrics)],
+                            joint_names=run.result.config.get("joint_names"))]
+    notes = []
+    if metrics.get("settling_time_s") is None:
+        notes.append("settling —: the errors did not stay within 5 % of their initial values "
+                     "before the run ended")
+    if (metrics.get("final_error_ratio") or {}).get("position") is None:
+        notes.append("pos. error —: the run lasts 1 s or less, or starts without an error")
+    if metrics.get("steady_lift_N") is None:
+        notes.append("steady lift —: no aerodynamics, or a run of 2 s or less")
+    lines += [f"  ({note})" for note in notes]
+    flight = metrics.get("flight")
+    if flight:
+        lines.append(_flight_line(flight))
+    return "\n".join(lines)
+
+
+_FLIGHT_SHOWN = (("altitude_error_max_m", "altitude", "m"), ("pitch_error_max_deg", "pitch", "°"),
+                 ("roll_error_max_deg", "roll", "°"), ("airspeed_error_max_mps", "airspeed", "m/s"))
+
+
+def _flight_line(flight: dict) -> str:
+    """``flight: goals held …`` with the four largest stroke-mean errors against their goals."""
+    goals = flight.get("goals", {})
+    parts = []
+    for key, label, unit in _FLIGHT_SHOWN:
+        value, goal = flight.get(key), goals.get(key)
+        if value is None:
+            parts.append(f"{label} —")
+            continue
+        mark = "" if goal is None else (" ≤ " if value <= goal else " > ") + f"{goal:g}"
+        parts.append(f"{label} {value:.3g}{'' if unit == '°' else ' '}{unit}{mark}")
+    held = flight.get("holds_goals")
+    verdict = ("goals held" if held else "goals NOT held" if held is not None
+               else "goals not evaluated (too short)")
+    after = flight.get("evaluated_after_s")
+    return (f"flight: {verdict}; largest stroke-mean errors"
+            + (f" after {after:g} s" if after is not None else "") + ": " + ", ".join(parts))
+
+
+def _summary_table(rows, joint_names=None) -> str:
     header = ("experiment", "status", "settling [s]", "pos. error last 1 s / initial",
               "peak |τ| per joint [N m]", "steady lift [N]", "wall [s]", "RTF")
     lines = [header]
@@ -94,7 +137,9 @@ def _summary_table(rows) -> str:
         lines.append((
             name, m["status"], "—" if settle is None else f"{settle:.3f}",
             "—" if ratio is None else f"{100 * ratio:.3g} %",
-            " ".join(f"{x:.3g}" for x in peaks),
+            " ".join(f"{x:.3g}" if not joint_names or len(joint_names) != len(peaks)
+                     else f"{n} {x:.3g}" for n, x in zip(joint_names or peaks, peaks,
+                                                         strict=False)),
             "—" if lift is None else f"{lift[0]:.3g} … {lift[1]:.3g}",
             f"{m['wall_time_s']:.1f}",
             "—" if m.get("real_time_factor") is None else f"{m['real_time_factor']:.2f}",
@@ -239,7 +284,7 @@ def cmd_run(args) -> int:
         run = run_experiment(cfg, out_dir=out, progress=not args.quiet, html=args.html,
                              figures=not args.no_figures,
                              refine_start=args.refine_start)
-    print(_summary_table([(run.name, run.metrics)]))
+    print(_summary(run))
     override = run.result.config.get("area_override")
     if override is not None and override["prototype"] != override["used"]:
         _say(args, f"note: the experiment overrides the prototype's section areas "
@@ -306,7 +351,7 @@ def cmd_demo(args) -> int:
     overrides = [] if args.duration is None else [("simulation.duration", args.duration)]
     run = run_experiment("e3", overrides, out_dir=out / "e3", html=True,
                          progress=not args.quiet)
-    print(_summary_table([(run.name, run.metrics)]))
+    print(_summary(run))
     _say(args, f"animation: {run.folder / 'animation.html'} (open it in a browser)",
          f"wrote {run.folder}/: result.npz, result.json, metrics.json and "
          f"{len(run.figures)} figures")

@@ -55,3 +55,35 @@ def test_control_characters_from_a_data_file_are_not_printed_raw(tmp_path, capsy
     out = capsys.readouterr().out
     assert "\x1b" not in out and "\x07" not in out
     assert "\\x1b[2J" in out and "red" in out
+
+
+def test_the_summary_names_the_joints_and_explains_its_dashes(tmp_path, capsys):
+    assert cli_main(["run", "e3", "--duration", "0.2", "--out", str(tmp_path / "r"),
+                     "--quiet", "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    assert "theta1 " in out and "theta4 " in out
+    assert "(settling —:" in out and "(pos. error —:" in out
+
+
+def test_the_flight_line_says_whether_the_goals_were_held():
+    from flapwing_pin.cli import _flight_line
+
+    goals = {"altitude_error_max_m": 0.25, "pitch_error_max_deg": 5.0,
+             "roll_error_max_deg": 5.0, "airspeed_error_max_mps": 0.5}
+    held = {"goals": goals, "holds_goals": True, "evaluated_after_s": 2.0,
+            "altitude_error_max_m": 0.078, "pitch_error_max_deg": 1.9,
+            "roll_error_max_deg": 0.41, "airspeed_error_max_mps": 0.24}
+    line = _flight_line(held)
+    assert line.startswith("flight: goals held;") and "after 2 s" in line
+    assert "altitude 0.078 m ≤ 0.25" in line and "pitch 1.9° ≤ 5" in line
+    lost = dict(held, holds_goals=False, pitch_error_max_deg=7.5)
+    line = _flight_line(lost)
+    assert "goals NOT held" in line and "pitch 7.5° > 5" in line
+
+
+@pytest.mark.slow  # e9 builds its trim (or reads it from the cache) and flies 3 s
+def test_a_flight_run_prints_its_flight_line(tmp_path, capsys):
+    assert cli_main(["run", "e9", "--duration", "3", "--out", str(tmp_path / "r"), "--quiet",
+                     "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    assert "flight: goals" in out and "airspeed" in out and "elevator " in out
