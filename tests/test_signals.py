@@ -51,3 +51,23 @@ def test_the_handler_is_restored_after_a_call(tmp_path):
     assert cli_main(["run", "e3", "--duration", "0.01", "--out", str(tmp_path / "r"),
                      "--quiet", "--no-figures"]) == 0
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+@pytest.mark.subprocess  # the viewer starts its meshcat server process
+@pytest.mark.parametrize("verb", ["view", "play"])
+def test_ctrl_c_ends_every_serving_verb_with_130(tmp_path, verb, monkeypatch, capsys):
+    from flapwing_pin.viewer import commands
+
+    def interrupted(seconds):
+        raise KeyboardInterrupt
+
+    argv = ["view", "daedalus"]
+    if verb == "play":
+        out = tmp_path / "run"
+        assert cli_main(["run", "e3", "--duration", "0.02", "--out", str(out), "--quiet",
+                         "--no-figures"]) == 0
+        argv = ["play", str(out), "--speed", "8"]
+        monkeypatch.setattr(commands.Viewer, "wait_for_browser", lambda self, *a, **k: None)
+    monkeypatch.setattr(commands.time, "sleep", interrupted)
+    assert cli_main(argv) == 130
+    assert "interrupted" in capsys.readouterr().err

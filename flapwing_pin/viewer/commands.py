@@ -24,11 +24,9 @@ DEFAULT_HTML_NAME = "animation.html"
 
 
 def _wait_for_interrupt() -> None:
-    try:
-        while True:
-            time.sleep(3600)
-    except KeyboardInterrupt:
-        pass
+    """Serve until Ctrl-C, whose KeyboardInterrupt goes on up (every verb exits 130 on it)."""
+    while True:
+        time.sleep(3600)
 
 
 def view_main(prototype: str, q=None, frames: bool = False, no_wait: bool = False, *,
@@ -46,6 +44,9 @@ def view_main(prototype: str, q=None, frames: bool = False, no_wait: bool = Fals
         Show the DH and aerodynamic-centre frames.
     no_wait
         Draw and return at once (stopping the server) instead of serving until Ctrl-C.
+
+    Serving ends with Ctrl-C: the server is stopped and the ``KeyboardInterrupt`` goes on to
+    the caller (``flapwing view`` exits 130, as every verb does on Ctrl-C).
     """
     stream = sys.stdout if stream is None else stream
     model = load_prototype(prototype)
@@ -90,8 +91,8 @@ def play_main(result_dir: str, speed: float = 1.0, *, wait_for_browser: bool = T
             if hold:
                 print("press Ctrl-C to stop", file=stream, flush=True)
                 _wait_for_interrupt()
-        except KeyboardInterrupt:
-            pass
+        finally:
+            stream.flush()
     return 0
 
 
