@@ -282,5 +282,5 @@ def _announce_compilation() -> None:
     except AttributeError:  # another Numba's internals: say nothing rather than guess
         cached = True
     if not cached:
-        log.warning("compiling the simulation kernel: once per installation, about a minute; "
+        log.warning("compiling the simulation kernel: once per installation (about 40 s); "
                     "later runs load it from %s", jit.CACHE_FOLDER)
