@@ -320,8 +320,13 @@ def cmd_sweep(args) -> int:
 
     cfg = load_sweep(args.file)
     out = Path(args.out) if args.out else Path("out") / f"sweep_{cfg['name']}"
+    before = _case_records(out)
     rows = run_sweep(cfg, out, workers=args.workers, scheduler=args.scheduler,
                      progress=not args.quiet, retry_failed=args.retry_failed)
+    if before and _case_records(out) == before:
+        _say(args, f"nothing was rerun: all {len(rows)} cases were already in {out}"
+                   + (" (--retry-failed reruns the failed ones)"
+                      if any(r["status"] == "failed" for r in rows) else ""))
     plots = summary_plots(rows, swept_keys(cfg), out, name=f"sweep {cfg['name']}")
     counts = {}
     for r in rows:
@@ -341,6 +346,14 @@ def cmd_sweep(args) -> int:
               "--retry-failed reruns them)", file=sys.stderr)
         return EXIT_DIVERGED
     return 0
+
+
+def _case_records(out: Path) -> dict:
+    """The sweep folder's case records and their modification times (what a run rewrote)."""
+    from .sweep import RECORDS
+
+    folder = out / RECORDS
+    return {p.name: p.stat().st_mtime_ns for p in folder.glob("*.json")} if folder.is_dir() else {}
 
 
 def cmd_demo(args) -> int:

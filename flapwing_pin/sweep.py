@@ -526,9 +526,17 @@ def _run_dask(base, todo, finish, workers, scheduler):
                 fut.cancel()
             raise
     finally:
+        # The client first, then the cluster: closing the workers while the client still
+        # holds them made the nannies kill them, with two warnings on a successful sweep.
         client.close()
         if cluster is not None:
-            cluster.close()
+            nanny = logging.getLogger("distributed.nanny")
+            level = nanny.level
+            nanny.setLevel(logging.ERROR)  # its "killing" notices of a normal shutdown
+            try:
+                cluster.close()
+            finally:
+                nanny.setLevel(level)
 
 
 # Sweep table columns a plot can show: (quantity, unit).

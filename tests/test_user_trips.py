@@ -87,3 +87,20 @@ def test_a_flight_run_prints_its_flight_line(tmp_path, capsys):
                      "--no-figures"]) == 0
     out = capsys.readouterr().out
     assert "flight: goals" in out and "airspeed" in out and "elevator " in out
+
+
+def test_a_rerun_of_a_finished_sweep_says_nothing_was_rerun(tmp_path, capsys):
+    path = _sweep(tmp_path, '"aero.rho" = [1.2, 1.1]')
+    argv = ["sweep", str(path), "--workers", "0", "--out", str(tmp_path / "o")]
+    assert cli_main(argv) == 0
+    assert "nothing was rerun" not in capsys.readouterr().out
+    assert cli_main(argv) == 0
+    assert "nothing was rerun: all 2 cases were already in" in capsys.readouterr().out
+
+
+@pytest.mark.subprocess  # Dask's worker processes
+def test_a_dask_sweep_that_succeeds_prints_no_worker_warnings(tmp_path, capfd):
+    path = _sweep(tmp_path, '"aero.rho" = [1.2, 1.1]')
+    assert cli_main(["sweep", str(path), "--workers", "2", "--out", str(tmp_path / "o")]) == 0
+    err = capfd.readouterr().err
+    assert "killing" not in err and "distributed.nanny" not in err, err
