@@ -400,7 +400,7 @@ def cmd_export_html(args) -> int:
     """Write a self-contained HTML animation of a saved result."""
     from .viewer import export_main
 
-    return export_main(args.result_dir, args.output, args.fps, args.speed,
+    return export_main(args.result_dir, args.out, args.fps, args.speed,
                        force_scale=args.force_scale)
 
 
@@ -478,7 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run one experiment and save its result, metrics and "
                                    "figures. " + SUMMARY_HELP)
     p.add_argument("experiment", help=f"one of {experiments}, or a .toml path")
-    p.add_argument("--out", help="output folder (default: out/<experiment>)")
+    p.add_argument("-o", "--out", help="output folder (default: out/<experiment>)")
     p.add_argument("--duration", type=_number, help="simulated time [s]")
     p.add_argument("--dt", type=_number, help="integration step [s]")
     p.add_argument("--integrator", help=f"one of {', '.join(sorted(INTEGRATORS))}")
@@ -509,7 +509,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "reproduction page (reproduction.md and its figures) into "
                                    "--out. (The repository's docs/reproduction.md is written "
                                    "by scripts/update_reproduction.py.)")
-    p.add_argument("--out", default="out/report",
+    p.add_argument("-o", "--out", default="out/report",
                    help="where the runs and the page go (default: %(default)s)")
     p.add_argument("--duration", type=_positive_float, default=None,
                    help="override every run's duration [s] (default: the files' 10 s)")
@@ -520,7 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sweep", help="run a sweep file's cases, in parallel on Dask")
     p.add_argument("file", help="sweep file (.toml)")
-    p.add_argument("--out", help="output folder (default: out/sweep_<name>)")
+    p.add_argument("-o", "--out", help="output folder (default: out/sweep_<name>)")
     p.add_argument("--workers", type=int, default=2,
                    help="local Dask worker processes; 0 runs a plain loop (default: %(default)s)")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler")
@@ -530,7 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="run e3 with figures, metrics and an HTML animation",
                        description="Run e3 end to end. " + SUMMARY_HELP)
-    p.add_argument("--out", default="out", help="output folder (default: %(default)s)")
+    p.add_argument("-o", "--out", default="out", help="output folder (default: %(default)s)")
     p.add_argument("--duration", type=_number, help="simulated time [s]")
     p.set_defaults(func=cmd_demo)
 
@@ -551,7 +551,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("export-html", help="write a self-contained HTML animation")
     p.add_argument("result_dir", help="folder with result.json and result.npz")
-    p.add_argument("-o", "--output", help="HTML file (default: RESULT_DIR/animation.html)")
+    p.add_argument("-o", "--out", help="HTML file (default: RESULT_DIR/animation.html)")
     p.add_argument("--fps", type=int, default=30, help="frames per second (default: %(default)s)")
     p.add_argument("--speed", type=_positive_float, default=1.0,
                    help="playback speed (default: %(default)s)")
@@ -561,7 +561,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("export-csv", help="write a saved result's time series as CSV")
     p.add_argument("result_dir", help="folder with result.json and result.npz")
-    p.add_argument("--out", help="CSV file (default: RESULT_DIR/series.csv)")
+    p.add_argument("-o", "--out", help="CSV file (default: RESULT_DIR/series.csv)")
     p.set_defaults(func=cmd_export_csv)
 
     p = sub.add_parser("trim", help="Icarus's level-flight trim orbit, Floquet multipliers and "
@@ -582,7 +582,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="what the flight controller holds: the orbit's ground track (ground) or "
                         "its airspeed, the position along the path free (air) "
                         "(default: %(default)s)")
-    p.add_argument("--out", help="output folder (default: out/trim_<prototype>)")
+    p.add_argument("-o", "--out", help="output folder (default: out/trim_<prototype>)")
     p.set_defaults(func=cmd_trim)
 
     for verb in sub.choices.values():

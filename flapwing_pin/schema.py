@@ -216,8 +216,15 @@ def validate(cls, data, where: str):
     try:
         return TypeAdapter(cls).validate_python(data)
     except ValidationError as err:
-        raise FlapwingValueError(f"{where}: {_error_line(cls, _best_error(err.errors()))}") \
-            from None
+        best = _best_error(err.errors())
+        detail = _error_line(cls, best)
+        refused = FlapwingValueError(f"{where}: {detail}")
+        # Which key was refused (for a caller that knows where the value came from).
+        parts = _walk(cls, best["loc"])[1]
+        if best["type"] in ("unexpected_keyword_argument", "extra_forbidden"):
+            parts = [*_walk(cls, best["loc"][:-1])[1], str(best["loc"][-1])]
+        refused.key, refused.detail = _join(parts), detail
+        raise refused from None
 
 
 # -- writing back ---------------------------------------------------------------------------

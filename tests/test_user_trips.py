@@ -104,3 +104,30 @@ def test_a_dask_sweep_that_succeeds_prints_no_worker_warnings(tmp_path, capfd):
     assert cli_main(["sweep", str(path), "--workers", "2", "--out", str(tmp_path / "o")]) == 0
     err = capfd.readouterr().err
     assert "killing" not in err and "distributed.nanny" not in err, err
+
+
+def test_every_verb_that_writes_spells_its_output_option_the_same(capsys):
+    verbs = ["run", "report", "sweep", "demo", "export-html", "export-csv", "trim"]
+    for verb in verbs:
+        with pytest.raises(SystemExit):
+            cli_main([verb, "--help"])
+        text = capsys.readouterr().out
+        assert "-o OUT, --out OUT" in text, verb
+        assert "--output" not in text, verb
+
+
+def test_help_prints_percent_signs_once(capsys):
+    with pytest.raises(SystemExit):
+        cli_main(["run", "--help"])
+    text = capsys.readouterr().out
+    assert "5 %" in text and "%%" not in text
+
+
+@pytest.mark.parametrize("argument", ["controller.gama=50", "aero.rho=-1",
+                                      "simulaton.dt=1e-3"])
+def test_an_error_from_a_set_key_names_the_set_argument(tmp_path, capsys, argument):
+    code = cli_main(["run", "e3", "--duration", "0.01", "--set", argument,
+                     "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and f"override {argument!r}" in err
+    assert "e3.toml" not in err  # not the packaged file: it holds no such value

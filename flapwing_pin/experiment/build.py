@@ -127,7 +127,25 @@ def load_experiment(name_or_path, overrides=()) -> ExperimentConfig:
         raw["prototype"] = _resolve(raw["prototype"], folder)
     for item in overrides:
         apply_override(raw, item)
-    return ExperimentConfig.from_dict(raw, where)
+    try:
+        return ExperimentConfig.from_dict(raw, where)
+    except FlapwingValueError as err:
+        culprit = _override_of(getattr(err, "key", None), overrides)
+        if culprit is None:
+            raise
+        raise FlapwingValueError(f"override {culprit!r}: {err.detail}") from None
+
+
+def _override_of(key, overrides) -> str | None:
+    """The last override that set ``key`` (or a table holding it, or a key inside it)."""
+    if not key:
+        return None
+    for item in reversed(overrides):
+        name, text = ((item[0], f"{item[0]}={item[1]!r}") if isinstance(item, tuple)
+                      else (item.split("=", 1)[0].strip(), item))
+        if key == name or key.startswith(name + ".") or name.startswith(key + "."):
+            return text
+    return None
 
 
 def _resolve(prototype: str, folder: Path) -> str:

@@ -368,8 +368,7 @@ def refuse_result_file(path) -> Path:
     if listed:
         raise FlapwingValueError(
             f"{path} is part of the result in {path.parent} (its {RESULT_JSON} lists it): "
-            "writing it would break the result; choose another file (export-html -o, "
-            "export-csv --out)")
+            "writing it would break the result; choose another file (-o)")
     return path
 
 
