@@ -56,6 +56,9 @@ def as_spd_matrix(value, size: int, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 1 and arr.shape == (size,):
         arr = np.diag(arr)
+    if arr.ndim != 0 and arr.shape != (size, size):
+        raise FlapwingValueError(f"{name} must be a number, {size} numbers (a diagonal) or a "
+                                 f"{size} x {size} matrix, got shape {arr.shape}")
     arr = as_matrix(arr, (size, size), name)
     if not np.allclose(arr, arr.T, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(arr).max())):
         raise FlapwingValueError(f"{name} must be symmetric, got\n{arr}")

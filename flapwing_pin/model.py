@@ -657,6 +657,7 @@ def load_prototype(name_or_path, *, fixed_base: bool | None = None) -> RobotMode
     floating = spec is not None and spec.base == "floating"
     if fixed_base is not None:
         if not fixed_base and not floating:
-            raise FlapwingValueError(f"{source} has a fixed base; it cannot load floating")
+            raise FlapwingValueError(f"{source} has a fixed base, so it cannot be loaded with "
+                                     "a floating base (fixed_base=False)")
         floating = not fixed_base
     return RobotModel(urdf_text, spec, floating=floating, source=source)

@@ -238,7 +238,8 @@ def test_bad_gains():
     model, aero, truth = _setup()
     with pytest.raises(fp.FlapwingError, match="G0 must be positive definite"):
         ComputedTorque(model, -1.0, 50.0)
-    with pytest.raises(fp.FlapwingError, match=r"G1 must have shape \(4, 4\)"):
+    with pytest.raises(fp.FlapwingError,
+                       match=r"G1 must be a number, 4 numbers \(a diagonal\) or a 4 x 4 matrix"):
         ComputedTorque(model, 50.0, np.eye(3))
     with pytest.raises(fp.FlapwingError, match="Lambda must be finite"):
         AdaptiveDissipative(model, aero, np.full((4, 4), math.nan), 1.0, 50.0)

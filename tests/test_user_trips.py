@@ -131,3 +131,16 @@ def test_an_error_from_a_set_key_names_the_set_argument(tmp_path, capsys, argume
     err = capsys.readouterr().err
     assert code == 2 and f"override {argument!r}" in err
     assert "e3.toml" not in err  # not the packaged file: it holds no such value
+
+
+def test_a_gain_of_the_wrong_size_says_what_it_may_be(tmp_path, capsys):
+    code = cli_main(["run", "e3", "--duration", "0.01", "--set", "controller.Lambda=[1,2,2]",
+                     "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and "a number, 4 numbers (a diagonal) or a 4 x 4 matrix" in err
+
+
+def test_trim_of_a_fixed_base_prototype_ends_in_a_sentence(capsys):
+    assert cli_main(["trim", "daedalus", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "has a fixed base, so it cannot be loaded with a floating base" in err
