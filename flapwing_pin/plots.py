@@ -8,6 +8,7 @@ with its quantity and unit, and keeps its legend outside the data.
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import BoundaryNorm
 from matplotlib.figure import Figure
 
+from ._files import atomic_write_bytes
 from .errors import FlapwingValueError
 from .sim.result import SimulationResult
 
@@ -46,9 +48,9 @@ def _figure(rows=1, cols=1, height=2.4, width=8.0):
 
 def save_figure(fig: Figure, path: Path) -> Path:
     """Write ``fig`` to ``path`` (format from its suffix) whole or not at all."""
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, format=path.suffix.lstrip("."))
-    tmp.replace(path)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix.lstrip("."))
+    atomic_write_bytes(path, buffer.getvalue())
     return path
 
 

@@ -43,6 +43,7 @@ import numpy as np
 from pydantic import Discriminator, Tag
 from pydantic.dataclasses import dataclass as schema
 
+from ._files import remove_dead_leftovers
 from ._progress import progress_bar
 from ._toml import read_toml
 from .errors import FlapwingError, FlapwingValueError, ModelFileError
@@ -460,6 +461,8 @@ def run_sweep(cfg: dict, out_dir, workers: int = 2, scheduler: str | None = None
     cases = sweep_cases(cfg)
     _claim_folder(out, cfg, len(cases))
     (out / RECORDS).mkdir(exist_ok=True)
+    for folder in (out, out / RECORDS):  # what a killed run of this sweep left
+        remove_dead_leftovers(folder)
     rows = _records(out)
     if (out / TABLE).is_file():
         try:

@@ -25,6 +25,7 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
+from ._files import atomic_write_text
 from .spec import PROTOTYPE_NAMES, PrototypeSpec, load_spec
 
 URDF_DIR = Path(__file__).parent / "urdf"
@@ -243,9 +244,7 @@ def write_urdf(spec: PrototypeSpec, path) -> Path:
     """Write the prototype's URDF to ``path`` atomically; return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(urdf_xml(spec), encoding="utf-8")
-    tmp.replace(path)
+    atomic_write_text(path, urdf_xml(spec))
     return path
 
 

@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 # What each unit is, in a few words (the figure's second line of every box).
 ROLES = {
     "errors": "FlapwingError tree", "_progress": "progress bars", "_cache": "user cache",
+    "_files": "atomic writes",
     "_validate": "input checks", "_toml": "TOML reading", "schema": "typed tables",
     "spec": "prototype data", "urdfgen": "DH → URDF", "model": "M, C, g, Jacobians",
     "aero": "Ψ, Φ, winds", "controllers": "control laws", "kernel": "compiled loop",

@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "flapwing_pin"
 # layers, never from a higher layer or from another unit of its own layer. This is the one
 # place that states the order (docs/architecture.md draws it).
 LAYERS = (
-    ("errors", "_progress", "_cache"),
+    ("errors", "_progress", "_cache", "_files"),
     ("_validate", "_toml", "schema"),
     ("spec",),
     ("urdfgen",),

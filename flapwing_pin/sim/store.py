@@ -41,6 +41,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import (
+    LEFTOVER,
+    atomic_write_bytes,
+    atomic_write_text,
+    checkpoint,
+    pid_alive,
+    remove_dead_leftovers,
+)
 from ..errors import FlapwingValueError, ModelFileError
 
 log = logging.getLogger(__name__)
@@ -50,55 +58,7 @@ RESULT_NPZ = "result.npz"
 FORMAT = "flapwing_pin result"
 FORMAT_VERSION = 3  # 3: result.json carries the SHA-256 of its own record
 RECORD_SHA256 = "record_sha256"
-FILE_MODE = 0o644  # mkstemp makes 0600 files; results are meant to be shared
 FOLDER_MODE = 0o755
-
-
-def checkpoint(event: str) -> None:
-    """Test hook: record ``event`` and hold there, when the environment asks for it.
-
-    ``FLAPWING_TEST_EVENTS`` names a file the events are appended to; the writer then sleeps
-    ``FLAPWING_TEST_PAUSE`` seconds after the event named in ``FLAPWING_TEST_PAUSE_AT`` (after
-    every event when that is unset), which is when a test kills it.
-    """
-    events = os.environ.get("FLAPWING_TEST_EVENTS")
-    if not events:
-        return
-    with open(events, "a", encoding="utf-8") as fh:
-        fh.write(event + "\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-    at = os.environ.get("FLAPWING_TEST_PAUSE_AT")
-    if at is None or at in event:
-        time.sleep(float(os.environ.get("FLAPWING_TEST_PAUSE", "0")))
-
-
-def _atomic_write(path: Path, write, binary: bool) -> None:
-    """Call ``write(fh)`` on a temporary file in ``path``'s folder, then move it into place."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb" if binary else "w",
-                       **({} if binary else {"encoding": "utf-8"})) as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    checkpoint(f"wrote {path.name}")
-
-
-def atomic_write_text(path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder."""
-    _atomic_write(Path(path), lambda fh: fh.write(text), binary=False)
-
-
-def atomic_write_bytes(path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder."""
-    _atomic_write(Path(path), lambda fh: fh.write(data), binary=True)
 
 
 def npz_bytes(arrays: dict) -> bytes:
@@ -164,17 +124,7 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-_TMP = re.compile(r"^\.(?P<name>.+)\.tmp-(?P<pid>\d+)-\w+$")
+_TMP = LEFTOVER  # a writer's hidden folder beside its target
 _OLD = re.compile(r"^\.(?P<name>.+)\.old-(?P<pid>\d+)-[0-9a-f]+$")
 
 
@@ -193,7 +143,7 @@ def recover(target) -> None:
             match = pattern.match(entry.name)
             if match is None or match["name"] != target.name:
                 continue
-            if _pid_alive(int(match["pid"])):  # a live writer, this process's included
+            if pid_alive(int(match["pid"])):  # a live writer, this process's included
                 continue
             if pattern is _OLD and not target.exists():
                 os.rename(entry, target)
@@ -398,8 +348,11 @@ def verify(folder) -> tuple[dict, dict]:
 def _verify_once(folder) -> tuple[dict, dict]:
     folder = Path(folder)
     meta_path = folder / RESULT_JSON
-    if not meta_path.is_file():
+    try:  # reading tidies what dead writers left beside and inside the folder
         recover(folder)
+        remove_dead_leftovers(folder)
+    except OSError:
+        pass  # a folder this reader may not change: read it as it is
     if not meta_path.is_file():
         raise ModelFileError(f"{folder} holds no simulation result (no {RESULT_JSON})")
     try:
