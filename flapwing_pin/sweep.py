@@ -382,7 +382,7 @@ def sweep_digest(cfg: dict) -> str:
 
     The base is the base file's contents with the common overrides (not its path). Every case
     is that configuration with its typed patches, so an edit of the base file between a run
-    and its resume changes the digest.
+    and its resume changes the fingerprint.
     """
     base = cfg.get(BASE_CONFIG) or load_experiment(cfg["base"], list(cfg.get("set", [])))
     defined = {"base": as_dict(base), "grid": cfg.get("grid"), "random": cfg.get("random")}
