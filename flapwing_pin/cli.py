@@ -99,6 +99,11 @@ def _summary(run) -> str:
     flight = metrics.get("flight")
     if flight:
         lines.append(_flight_line(flight))
+    effort = metrics.get("effort_exceeded")
+    if effort:
+        joints = ", ".join(f"{name} {ratio:.3g}x" for name, ratio in effort["joints"].items())
+        lines.append(("warning: NOT A PHYSICAL RESULT: " if effort["implausible"] else
+                      "note: ") + f"peak torques beyond the joints' effort limits ({joints})")
     return "\n".join(lines)
 
 

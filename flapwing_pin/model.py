@@ -265,7 +265,8 @@ class RobotModel:
 
     def describe(self) -> dict:
         """Name, base and link parameters, JSON-serialisable (for result files)."""
-        out = {"name": self.name, "floating": self.floating, "source": self.source}
+        out = {"name": self.name, "floating": self.floating, "source": self.source,
+               "effort_limits": self.effort_limits.tolist()}  # [N m] per joint
         if self.spec is not None:
             out["links"] = {link.name: {"mass": link.mass, "d": link.d, "a": link.a,
                                         "com": list(link.com),

@@ -89,6 +89,33 @@ def _peaks(t, value, when, mask) -> tuple[list, list] | tuple[None, None]:
     return sub[where, cols].tolist(), times[where, cols].tolist()
 
 
+# A peak torque this many times the joint's effort limit is no physical result.
+EFFORT_IMPLAUSIBLE = 10.0
+
+
+def _effort(result, peaks) -> dict:
+    """``effort_exceeded``: the joints whose peak |τ| passed their effort limit, and how far.
+
+    The limits are the URDF's ``effort`` the run recorded; ``{}`` when none was passed.
+    """
+    model = (result.config.get("plant") or {}).get("model") or {}
+    limits, names = model.get("effort_limits"), result.config.get("joint_names")
+    if not peaks or not limits or len(limits) != len(peaks):
+        return {}
+    names = names if names and len(names) == len(peaks) else [str(i) for i in range(len(peaks))]
+    ratios = {n: p / e for n, p, e in zip(names, peaks, limits, strict=True)
+              if e > 0 and p is not None and p > e}
+    if not ratios:
+        return {}
+    worst = max(ratios.values())
+    return {"effort_exceeded": {
+        "ratio_max": worst, "joints": ratios,
+        "implausible": worst >= EFFORT_IMPLAUSIBLE,
+        "note": "peak |τ| over the joint's effort limit (the URDF's effort, which nothing "
+                "enforces)" + ("; orders of magnitude beyond it: not a physical result"
+                               if worst >= EFFORT_IMPLAUSIBLE else "")}}
+
+
 def compute_metrics(result, layout=None, start=None) -> dict:
     """The issue's metrics from a result.
 
@@ -117,6 +144,7 @@ def compute_metrics(result, layout=None, start=None) -> dict:
     out = {
         "status": result.status,
         "duration_s": result.duration,
+        **_effort(result, peak_all),
         "settling_time_s": settle,
         "settling_time_by_signal_s": {"position": settling["position"],
                                       "velocity": settling["velocity"]},
