@@ -144,3 +144,16 @@ def test_trim_of_a_fixed_base_prototype_ends_in_a_sentence(capsys):
     assert cli_main(["trim", "daedalus", "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert "has a fixed base, so it cannot be loaded with a floating base" in err
+
+
+@pytest.mark.parametrize("where", ["out/report", "docs", "elsewhere/deep/down"])
+def test_the_report_links_rulings_where_the_page_is_written(tmp_path, where):
+    from pathlib import Path
+
+    from flapwing_pin.studies.report import _docs_link
+
+    root = Path(__file__).resolve().parent.parent
+    target = root / where if where == "docs" else tmp_path / where
+    target.mkdir(parents=True, exist_ok=True)
+    link = _docs_link(target, "rulings.md")
+    assert (target / link).resolve() == (root / "docs" / "rulings.md").resolve()

@@ -16,6 +16,7 @@ import datetime
 import json
 import logging
 import math
+import os
 import shutil
 from pathlib import Path
 
@@ -237,6 +238,14 @@ def _run_or_reuse(name, overrides, folder: Path, reuse: bool, quiet: bool = Fals
                           progress=not quiet)
 
 
+def _docs_link(target: Path, page: str) -> str:
+    """A link to ``docs/<page>`` that resolves from a page written into ``target``."""
+    docs = Path(__file__).resolve().parents[2] / "docs"
+    if not (docs / page).is_file():
+        return page  # an installed package: no docs folder beside it
+    return Path(os.path.relpath(docs / page, Path(target).resolve())).as_posix()
+
+
 def build_report(out: Path, target: Path | None = None, duration=None, quick=False,
                  reuse=False, quiet=False) -> int:
     """Run everything into ``out`` and write the page and its figures.
@@ -280,7 +289,8 @@ def build_report(out: Path, target: Path | None = None, duration=None, quick=Fal
         "",
         "Each experiment runs from its data file (`flapwing_pin/experiments/e1.toml` …) with "
         "the settings the thesis states and our rulings where it is silent or ambiguous "
-        "([rulings.md](rulings.md)); nothing was adjusted to move a number towards the "
+        f"([rulings.md]({_docs_link(target, 'rulings.md')})); nothing was adjusted to move a "
+        "number towards the "
         "thesis's. The thesis's values come from its text; its figures are not available to "
         "us, so only what its text states is compared. The criterion of each row is in its "
         "last column: a bound the thesis states stays strict, and a value the thesis gives "
@@ -381,7 +391,8 @@ NOTES = """\
 - **Integrator.** The thesis ran Simulink's ode113. Its gains make the loop stiff (G_D = I on
   joint inertias near 1.5e-5 kg m²), so our runs use the Rosenbrock W-method ROS34PW2 at 1 ms,
   within 7e-5 rad of RK4 at 20 µs over the whole run (benchmarks/bench_sim.py).
-- **Total lift** is Σ L_i, the sum of the sections' lift magnitudes, as the thesis plots it.
+- **Total lift** is Σ L_i, the sum of the sections' signed lifts (a section whose lift points
+  along +s_3, as the lift vector is −L_i s_3, counts negative), not of their magnitudes.
 - **Parameters updated** counts Ω̂ entries that moved by more than 1 % of their initial value at
   any time of the run.
 """
