@@ -52,6 +52,16 @@ def _number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from err
 
 
+def _unset(key: str):
+    """``--unset KEY``: the override that removes ``KEY``."""
+    from .experiment.build import UNSET
+
+    if not key or any(not part for part in key.split(".")):
+        raise argparse.ArgumentTypeError(f"expected a key such as aero.override_areas, got "
+                                         f"{key!r}")
+    return (key, UNSET)
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -477,6 +487,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("experiment", help=f"one of {experiments}, or a .toml path")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a setting (repeatable), as for run")
+    p.add_argument("--unset", action="append", dest="set", metavar="KEY", type=_unset,
+                   help="remove a setting, so its default applies (repeatable), as for run")
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("run", help="run one experiment",
@@ -489,6 +501,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--integrator", help=f"one of {', '.join(sorted(INTEGRATORS))}")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a setting, e.g. controller.GOmega=100 (repeatable)")
+    p.add_argument("--unset", action="append", dest="set", metavar="KEY", type=_unset,
+                   help="remove a setting of the file, so its default applies, e.g. "
+                        "aero.override_areas (repeatable; in order with --set)")
     p.add_argument("--html", action="store_true", help="also export animation.html")
     p.add_argument("--no-figures", action="store_true",
                    help="write the result and metrics only, no figures")

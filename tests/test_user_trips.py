@@ -157,3 +157,43 @@ def test_the_report_links_rulings_where_the_page_is_written(tmp_path, where):
     target.mkdir(parents=True, exist_ok=True)
     link = _docs_link(target, "rulings.md")
     assert (target / link).resolve() == (root / "docs" / "rulings.md").resolve()
+
+
+def test_unset_removes_a_setting_of_the_file(tmp_path, capsys):
+    assert cli_main(["show", "e3", "--unset", "aero.override_areas"]) == 0
+    assert "# override_areas = (not set)" in capsys.readouterr().out
+    from flapwing_pin.experiment.build import UNSET
+
+    assert load_experiment("e3", [("aero.override_areas", UNSET)]).aero.override_areas is None
+    # in order with --set: the later one wins
+    assert cli_main(["show", "e3", "--unset", "aero.override_areas", "--set",
+                     "aero.override_areas=[0, 1, 0, 0]"]) == 0
+    assert "override_areas = [0.0, 1.0, 0.0, 0.0]" in capsys.readouterr().out
+
+
+def test_build_urdf_writes_a_data_files_urdf_into_out(tmp_path):
+    import runpy
+    import sys
+    from pathlib import Path
+
+    from flapwing_pin import load_prototype
+
+    root = Path(__file__).resolve().parent.parent
+    data = tmp_path / "my_wing.toml"
+    data.write_text((PROTOTYPE_DIR / "daedalus.toml").read_text(encoding="utf-8"))
+    out = tmp_path / "urdfs"
+    argv = sys.argv
+    try:
+        sys.argv = ["build_urdf.py", str(data), "--out", str(out)]
+        with pytest.raises(SystemExit) as done:
+            runpy.run_path(str(root / "scripts" / "build_urdf.py"), run_name="__main__")
+        assert done.value.code == 0
+        sys.argv = ["build_urdf.py", str(data)]
+        with pytest.raises(SystemExit):
+            runpy.run_path(str(root / "scripts" / "build_urdf.py"), run_name="__main__")
+    finally:
+        sys.argv = argv
+    assert (out / "my_wing.urdf").is_file()
+    assert (tmp_path / "my_wing.urdf").is_file()  # beside the data file without --out
+    assert not (tmp_path / "my_wing.toml.urdf").exists()
+    assert load_prototype(out / "my_wing.urdf").n_joints == 4

@@ -141,8 +141,11 @@ def _override_of(key, overrides) -> str | None:
     if not key:
         return None
     for item in reversed(overrides):
-        name, text = ((item[0], f"{item[0]}={item[1]!r}") if isinstance(item, tuple)
-                      else (item.split("=", 1)[0].strip(), item))
+        if isinstance(item, tuple):
+            name = item[0]
+            text = f"unset {name}" if item[1] is UNSET else f"{name}={item[1]!r}"
+        else:
+            name, text = item.split("=", 1)[0].strip(), item
         if key == name or key.startswith(name + ".") or name.startswith(key + "."):
             return text
     return None
@@ -155,17 +158,29 @@ def _resolve(prototype: str, folder: Path) -> str:
     return str((folder / prototype).resolve())
 
 
+class _Unset:
+    """The value of an override that removes its key (the default applies again)."""
+
+    def __repr__(self) -> str:
+        return "UNSET"
+
+
+#: ``(key, UNSET)`` as an override removes ``key``: ``flapwing run --unset KEY``.
+UNSET = _Unset()
+
+
 def apply_override(cfg: dict, item) -> None:
     """Set ``cfg[a][b] = value`` from ``"a.b=value"`` or a typed pair ``("a.b", value)``.
 
     A string's value is read as TOML (``true``, ``1e-3``, ``"text"``, ``[0, -5, 0]``,
     ``{kind = "sine"}``); text that is not a TOML value is taken as a plain string, so that
     ``simulation.integrator=rk4`` works, and the schema then refuses it wherever a string does
-    not belong (``False`` for a boolean, ``abc`` for a number). A pair's value is used as it is.
+    not belong (``False`` for a boolean, ``abc`` for a number). A pair's value is used as it is;
+    ``(key, UNSET)`` removes the key, so its default applies (``aero.override_areas``: none).
     """
     if isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str):
         key, value = item
-        text = f"{key}={value!r}"
+        text = f"unset {key}" if value is UNSET else f"{key}={value!r}"
     elif isinstance(item, str) and "=" in item:
         key, raw = item.split("=", 1)
         value = parse_value(raw.strip())
@@ -185,7 +200,10 @@ def apply_override(cfg: dict, item) -> None:
         if not isinstance(node, dict):
             raise FlapwingValueError(
                 f"override {text!r}: {'.'.join(parts[: depth + 1])} is not a table")
-    node[parts[-1]] = value
+    if value is UNSET:
+        node.pop(parts[-1], None)
+    else:
+        node[parts[-1]] = value
 
 
 def _basis(cfg) -> HatBasis:
