@@ -197,3 +197,11 @@ def test_build_urdf_writes_a_data_files_urdf_into_out(tmp_path):
     assert (tmp_path / "my_wing.urdf").is_file()  # beside the data file without --out
     assert not (tmp_path / "my_wing.toml.urdf").exists()
     assert load_prototype(out / "my_wing.urdf").n_joints == 4
+
+
+def test_stroke_parameters_say_their_unit():
+    from flapwing_pin.flight.stroke import StrokeParameters
+
+    text = repr(StrokeParameters(sweep=0.01))
+    assert "amplitude=0.349066 rad (20°)" in text and "sweep=0.01 rad (0.573°)" in text
+    assert "the others 0" in text

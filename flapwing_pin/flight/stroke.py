@@ -85,6 +85,14 @@ class StrokeParameters:
         """``{name_deg: value}`` for result files."""
         return {f"{name}_deg": math.degrees(getattr(self, name)) for name in PARAMETER_NAMES}
 
+    def __repr__(self) -> str:
+        """The values with their unit, radians, and in degrees as the command line prints them."""
+        names = [n for n in PARAMETER_NAMES if getattr(self, n) or n == "amplitude"]
+        shown = ", ".join(f"{n}={getattr(self, n):.6g} rad ({math.degrees(getattr(self, n)):.4g}°)"
+                          for n in names)
+        rest = "; the others 0" if len(names) < len(PARAMETER_NAMES) else ""
+        return f"StrokeParameters({shown}{rest})"
+
 
 def _smoothstep(phase: float) -> tuple[float, float, float]:
     """``σ, dσ/dφ, d²σ/dφ²`` of the quintic blend at ``phase`` in [0, 1]."""
