@@ -26,6 +26,7 @@ from .errors import FlapwingError, FlapwingValueError
 from .flight import defaults as flight_defaults
 from .sim.integrators import INTEGRATORS
 from .spec import PROTOTYPE_NAMES
+from .sweep import MAX_CASES
 
 EXIT_DIVERGED = 1
 EXIT_ERROR = 2
@@ -333,7 +334,7 @@ def cmd_sweep(args) -> int:
     """Run a sweep file's cases (serially or on Dask) into a table, with summary plots."""
     from .sweep import load_sweep, run_sweep, summary_plots, swept_keys
 
-    cfg = load_sweep(args.file)
+    cfg = load_sweep(args.file, max_cases=args.max_cases)
     out = Path(args.out) if args.out else Path("out") / f"sweep_{cfg['name']}"
     before = _case_records(out)
     rows = run_sweep(cfg, out, workers=args.workers, scheduler=args.scheduler,
@@ -546,6 +547,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="address of an existing Dask scheduler")
     p.add_argument("--retry-failed", action="store_true",
                    help="when resuming, run again the cases that failed")
+    p.add_argument("--max-cases", type=_positive_int, default=MAX_CASES,
+                   help="refuse a sweep of more cases than this (default: %(default)s)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("demo", help="run e3 with figures, metrics and an HTML animation",

@@ -66,6 +66,8 @@ from .sim.store import atomic_write_bytes, atomic_write_text, writable_folder
 
 log = logging.getLogger(__name__)
 TABLE = "sweep.csv"
+# Above this many cases a sweep is refused unless asked for (flapwing sweep --max-cases N).
+MAX_CASES = 10_000
 # The key of load_sweep's validated base configuration (not part of the sweep file).
 BASE_CONFIG = "base_config"
 TIMING_COLUMNS = ("wall_time_s", "real_time_factor")  # differ between runs of the same case
@@ -144,11 +146,12 @@ class SweepFile:
     random: dict[str, Any] | None = setting(None, "count, seed and a draw per experiment key")
 
 
-def load_sweep(path) -> dict:
-    """Read and check a sweep file: its keys, and every case's experiment configuration.
+def load_sweep(path, max_cases: int | None = MAX_CASES) -> dict:
+    """Read and check a sweep file: its keys, its size, and every value a case can set.
 
-    Every case is built (not run) before any runs, so a misspelled or invalid key fails here
-    with the case it belongs to, not after hours of a sweep where nothing varied.
+    Each key and value is checked against the base before any case runs, so a misspelled or
+    invalid key fails here, not after hours of a sweep where nothing varied. A sweep of more
+    than ``max_cases`` cases is refused before its cases are listed (``None``: no limit).
     """
     path = Path(path)
     raw = read_toml(path, "sweep file")
@@ -169,6 +172,12 @@ def load_sweep(path) -> dict:
             raise FlapwingValueError(f"{path}: random.count = {count}: expected at least 1")
         for key, draw in draws.items():
             _check_draw(draw, key, str(path))
+    total = math.prod(len(v) for v in checked.grid.values()) * (
+        int((checked.random or {}).get("count", 1)) if checked.random else 1)
+    if max_cases is not None and total > max_cases:
+        raise FlapwingValueError(
+            f"{path}: the sweep has {total:,} cases, more than the limit of {max_cases:,}: "
+            f"give --max-cases {total} to run it (its table and records grow with every case)")
     cfg = dict(raw)
     base = str(checked.base)
     if not Path(base).is_absolute() and (path.parent / base).is_file():

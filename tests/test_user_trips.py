@@ -205,3 +205,29 @@ def test_stroke_parameters_say_their_unit():
     text = repr(StrokeParameters(sweep=0.01))
     assert "amplitude=0.349066 rad (20°)" in text and "sweep=0.01 rad (0.573°)" in text
     assert "the others 0" in text
+
+
+def test_a_sweep_of_a_million_cases_is_refused_before_its_cases_are_listed(tmp_path, capsys):
+    import tracemalloc
+
+    values = ", ".join(str(1.0 + i * 1e-4) for i in range(1000))
+    path = _sweep(tmp_path, f'"aero.rho" = [{values}]\n"controller.GD" = [{values}]')
+    tracemalloc.start()
+    try:
+        code = cli_main(["sweep", str(path), "--workers", "0", "--out", str(tmp_path / "o")])
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert code == 2
+    assert "the sweep has 1,000,000 cases, more than the limit of 10,000" in capsys.readouterr().err
+    assert peak < 50e6  # listing the cases took 1.2 GB
+    assert not (tmp_path / "o").exists()
+
+
+def test_max_cases_lets_a_larger_sweep_through(tmp_path):
+    from flapwing_pin.sweep import load_sweep
+
+    path = _sweep(tmp_path, '"aero.rho" = [1.2, 1.1, 1.0]')
+    with pytest.raises(FlapwingValueError, match="has 3 cases, more than the limit of 2"):
+        load_sweep(path, max_cases=2)
+    assert load_sweep(path, max_cases=3)["grid"]
