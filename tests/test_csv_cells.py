@@ -6,6 +6,7 @@ CSV of a result holds numbers and series names only (checked too).
 
 import csv
 
+import numpy as np
 import pytest
 
 from flapwing_pin.experiment import build_simulation, load_experiment
@@ -58,3 +59,24 @@ def test_other_text_is_written_as_it_is(tmp_path, text):
     write_table(tmp_path / "t.csv", [{"case_id": "a", "index": 0, "x": text}])
     assert read_table(tmp_path / "t.csv")[0]["x"] == (None if text == "" else
                                                       (1e-3 if text == "1e-3" else text))
+
+
+def test_csv_headers_name_each_entry_and_its_unit(tmp_path):
+    from flapwing_pin.sim.result import read_csv
+
+    result = build_simulation(load_experiment("e3", ["simulation.duration=0.01"])).run()
+    path = result.to_csv(tmp_path / "s.csv")
+    header = open(path, encoding="utf-8").readline().strip().split(",")
+    for column in ("t [s]", "q[1] theta2 [rad]", "v[1] theta2 [rad/s]",
+                   "tau[3] theta4 [N m]", "lift[1] section2 [N]", "alpha[2] section3 [rad]",
+                   "total_lift [N]"):
+        assert column in header, column
+    back = read_csv(path)
+    np.testing.assert_array_equal(back["q"], result["q"])
+    np.testing.assert_array_equal(back["total_lift"], result["total_lift"])
+
+
+def test_a_floating_base_has_its_coordinates_named(tmp_path):
+    result = build_simulation(load_experiment("e8", ["simulation.duration=0.01"])).run()
+    header = open(result.to_csv(tmp_path / "s.csv"), encoding="utf-8").readline().split(",")
+    assert {"q[0] x [m]", "q[6] qw [-]", "q[7] theta1 [rad]", "v[3] wx [rad/s]"} <= set(header)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import platform
+import re
 import subprocess
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -100,8 +101,10 @@ class SimulationResult:
     def to_csv(self, path) -> Path:
         """Write the time series to a CSV file, whole or not at all; returns its path.
 
-        One row per logged sample, one column per entry: ``t``, then ``name[i]`` for the
-        ``i``-th entry of a series (``q[0]``, ``tau[3]``), or ``name`` for a scalar series.
+        One row per logged sample, one column per entry, each named with its unit: ``t [s]``,
+        then ``name[i] entry [unit]`` for the ``i``-th entry of a series (``q[1] theta2
+        [rad]``, ``lift[1] section2 [N]``, ``q[0] x [m]`` of a floating base), or ``name
+        [unit]`` for a scalar series (``total_lift [N]``). Values are SI (angles in radians).
         Numbers are written with 17 significant digits, so :func:`read_csv` gives back the
         same floats.
         """
@@ -110,14 +113,46 @@ class SimulationResult:
             data = np.asarray(self.series[name], dtype=float)
             flat = data.reshape(data.shape[0], -1)
             columns.append(flat)
-            names += ([name] if data.ndim == 1 else
-                      [f"{name}[{i}]" for i in range(flat.shape[1])])
+            names += ([_column(name, None, None, self._unit(name, 0))] if data.ndim == 1 else
+                      [_column(name, i, self._entry(name, i, flat.shape[1]),
+                               self._unit(name, i)) for i in range(flat.shape[1])])
         path = refuse_result_file(path)
         buf = io.StringIO()
         np.savetxt(buf, np.hstack(columns), delimiter=",", fmt="%.17g",
                    header=",".join(names), comments="")
         atomic_write_text(path, buf.getvalue())
         return path
+
+    def _base_width(self, name: str, width: int) -> int:
+        """How many leading entries of a joint-space series are a floating base's."""
+        joints = len(self.config.get("joint_names") or [])
+        return max(width - joints, 0) if name in ("q", "v") and joints else 0
+
+    def _entry(self, name: str, i: int, width: int) -> str | None:
+        """The name of entry ``i`` of a series: a joint, a section, a base coordinate."""
+        joints = self.config.get("joint_names") or []
+        sections = self.config.get("section_names") or []
+        base = self._base_width(name, width)
+        if name in ("q", "v") and i < base:
+            labels = _BASE_Q if name == "q" else _BASE_V
+            return labels[i] if base == len(labels) else None
+        if name in _JOINT_UNITS and len(joints) == width - base:
+            return joints[i - base]
+        if name in _SECTION_SERIES and len(sections) == width:
+            return sections[i]
+        if name == "body_rpy" and width == 3:
+            return ("roll", "pitch", "yaw")[i]
+        return None
+
+    def _unit(self, name: str, i: int) -> str | None:
+        """The unit of entry ``i`` of a series (``None``: not known)."""
+        if name in ("q", "v"):
+            width = np.asarray(self.series[name]).reshape(len(self.t), -1).shape[1]
+            base = self._base_width(name, width)
+            if i < base:
+                units = _BASE_Q_UNITS if name == "q" else _BASE_V_UNITS
+                return units[i] if base == len(units) else None
+        return _JOINT_UNITS.get(name) or _UNITS.get(name)
 
     def record(self) -> dict:
         """Everything but the series, as ``result.json`` holds it (without the manifest)."""
@@ -156,6 +191,26 @@ class SimulationResult:
                    info=meta.get("info", {}))
 
 
+# Units of the logged series: per entry where a floating base's coordinates come first.
+_JOINT_UNITS = {"q": "rad", "v": "rad/s", "q_d": "rad", "v_d": "rad/s", "tau": "N m",
+                "tau_cmd": "N m", "tau_peak": "N m", "tau_peak_t": "s"}
+_UNITS = {"t": "s", "alpha": "rad", "beta": "rad", "lift": "N", "drag": "N", "speed": "m/s",
+          "lift_hat": "N", "drag_hat": "N", "total_lift": "N", "total_drag": "N",
+          "omega_hat": "-", "lyapunov": "law's units", "body_rpy": "rad"}
+_BASE_Q = ("x", "y", "z", "qx", "qy", "qz", "qw")
+_BASE_Q_UNITS = ("m", "m", "m", "-", "-", "-", "-")
+_BASE_V = ("vx", "vy", "vz", "wx", "wy", "wz")
+_BASE_V_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
+_SECTION_SERIES = ("alpha", "beta", "lift", "drag", "speed", "lift_hat", "drag_hat")
+
+
+def _column(name: str, index, entry, unit) -> str:
+    column = name if index is None else f"{name}[{index}]"
+    if entry:  # a name from a data file: nothing that would split the header's cells
+        column += " " + re.sub(r"[,\r\n\"]", "_", str(entry))
+    return column + (f" [{unit}]" if unit else "")
+
+
 def read_csv(path) -> dict:
     """The series of a CSV file written by :meth:`SimulationResult.to_csv`.
 
@@ -171,11 +226,12 @@ def read_csv(path) -> dict:
         data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except (OSError, ValueError) as err:
         raise ModelFileError(f"{path}: not a series table written by to_csv ({err})") from err
-    if data.shape[1] != len(header) or header[0] != "t":
+    if data.shape[1] != len(header) or header[0].split(" ", 1)[0] != "t":
         raise ModelFileError(f"{path}: {len(header)} column names for {data.shape[1]} columns, "
                              "or no time column first")
     series, width = {}, {}
-    for name in header:
+    for column in header:
+        name = column.split(" ", 1)[0]  # "q[1] theta2 [rad]" -> "q[1]"
         base = name.split("[", 1)[0]
         width[base] = width.get(base, 0) + 1 if "[" in name else 0
     col = 0
