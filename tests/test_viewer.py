@@ -119,6 +119,49 @@ def listening_addresses(port: int, tables: list) -> list:
     return found
 
 
+def listening_pids(port: int) -> set:
+    """The processes holding a LISTEN socket on ``port`` (through their /proc fd links)."""
+    inodes = set()
+    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
+        if not Path(name).exists():
+            continue
+        for line in Path(name).read_text().splitlines()[1:]:
+            fields = line.split()
+            if len(fields) > 9 and fields[3] == "0A" and int(fields[1].split(":")[1], 16) == port:
+                inodes.add(fields[9])
+    pids = set()
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            links = {os.readlink(fd) for fd in (entry / "fd").iterdir()}
+        except OSError:
+            continue
+        if any(f"socket:[{inode}]" in links for inode in inodes):
+            pids.add(int(entry.name))
+    return pids
+
+
+def own_listeners(port: int, parent: int | None = None) -> set:
+    """Listeners on ``port`` that are ``parent`` (default: this process) or its children.
+
+    With the tests in parallel, another test's server may listen on the port number a closed
+    server had; only this test's processes count.
+    """
+    parent = os.getpid() if parent is None else parent
+    own = set()
+    for pid in listening_pids(port):
+        try:
+            status = Path(f"/proc/{pid}/status").read_text()
+        except OSError:
+            continue
+        ppid = int(next(line.split()[1] for line in status.splitlines()
+                        if line.startswith("PPid:")))
+        if parent in (pid, ppid):
+            own.add(pid)
+    return own
+
+
 def _proc_tables() -> list:
     tables = []
     for name in ("/proc/net/tcp", "/proc/net/tcp6"):
@@ -151,12 +194,13 @@ def test_live_server_listens_on_loopback_only():
             addresses = listening_addresses(port, _proc_tables())
             assert addresses, f"nothing listens on port {port}"
             assert all(a == ipaddress.ip_address(LOOPBACK) for a in addresses), (port, addresses)
+        assert own_listeners(web) == {v.server_pid}  # the check below sees a live server
         with urllib.request.urlopen(v.url, timeout=10) as response:
             assert response.status == 200
             assert b"main.min.js" in response.read()
         pid = v.server_pid
     assert v.closed
-    assert not listening_addresses(web, _proc_tables())
+    assert not own_listeners(web)
     assert not _alive(pid)
 
 
@@ -495,7 +539,7 @@ def test_view_main_draws_and_stops_its_server(capsys):
     assert view_main("larus", angles, frames=True, no_wait=True) == 0
     url = capsys.readouterr().out.strip().rsplit(" ", 1)[1]
     port = int(re.search(r":(\d+)/", url).group(1))
-    assert not listening_addresses(port, _proc_tables())
+    assert not own_listeners(port)
 
 
 @SERVER

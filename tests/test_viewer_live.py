@@ -23,6 +23,8 @@ from test_viewer import (
     _panel_pixels,
     _proc_tables,
     listening_addresses,
+    listening_pids,
+    own_listeners,
 )
 
 from flapwing_pin.cli import main as cli_main
@@ -104,7 +106,7 @@ def test_a_live_run_streams_frames_at_the_display_rate_with_the_saved_poses(tmp_
     assert not client.thread.is_alive(), "the server kept the websocket open"
     assert not _alive(pid)
     for port in ports:
-        assert not listening_addresses(port, _proc_tables())
+        assert not own_listeners(port)
 
     frames = client.frames()
     assert abs(len(frames) - 30 * DURATION) <= 1, len(frames)
@@ -176,7 +178,9 @@ def test_ctrl_c_during_a_live_run_saves_the_samples_and_closes_the_server(tmp_pa
         url = re.search(r"http://127\.0\.0\.1:\d+/static/", line)
         assert url, line + proc.stderr.read() if proc.poll() is not None else line
         port = int(re.search(r":(\d+)/", url.group(0)).group(1))
-        assert _viewer_children(proc.pid), "no viewer server found"
+        servers = _viewer_children(proc.pid)
+        assert servers, "no viewer server found"
+        assert listening_pids(port) & set(servers), "the port check sees no live server"
         client = SocketClient(url.group(0))
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and len(client.frames()) < 10:  # the loop runs
@@ -193,7 +197,9 @@ def test_ctrl_c_during_a_live_run_saves_the_samples_and_closes_the_server(tmp_pa
     assert result.status == "interrupted"
     assert 0.2 < result.t[-1] < 30.0 and np.all(np.isfinite(result["q"]))
     assert (out / "metrics.json").is_file()
-    assert not listening_addresses(port, _proc_tables())
+    # The run's own server closed its port (another test's server may take the port number
+    # at once when the tests run in parallel: only the run's processes count here).
+    assert not listening_pids(port) & {proc.pid, *servers}
     assert not _viewer_children(proc.pid)
 
 
