@@ -26,7 +26,7 @@ from .errors import FlapwingError, FlapwingValueError
 from .flight import defaults as flight_defaults
 from .sim.integrators import INTEGRATORS
 from .spec import PROTOTYPE_NAMES
-from .sweep import MAX_CASES
+from .sweep import MAX_CASES, RECORDS
 
 EXIT_DIVERGED = 1
 EXIT_ERROR = 2
@@ -153,9 +153,8 @@ def _summary_table(rows, joint_names=None) -> str:
         lines.append((
             name, m["status"], "—" if settle is None else f"{settle:.3f}",
             "—" if ratio is None else f"{100 * ratio:.3g} %",
-            " ".join(f"{x:.3g}" if not joint_names or len(joint_names) != len(peaks)
-                     else f"{n} {x:.3g}" for n, x in zip(joint_names or peaks, peaks,
-                                                         strict=False)),
+            " ".join(f"{x:.3g}" for x in peaks) if len(joint_names or ()) != len(peaks)
+            else " ".join(f"{n} {x:.3g}" for n, x in zip(joint_names, peaks, strict=True)),
             "—" if lift is None else f"{lift[0]:.3g} … {lift[1]:.3g}",
             f"{m['wall_time_s']:.1f}",
             "—" if m.get("real_time_factor") is None else f"{m['real_time_factor']:.2f}",
@@ -366,8 +365,6 @@ def cmd_sweep(args) -> int:
 
 def _case_records(out: Path) -> dict:
     """The sweep folder's case records and their modification times (what a run rewrote)."""
-    from .sweep import RECORDS
-
     folder = out / RECORDS
     return {p.name: p.stat().st_mtime_ns for p in folder.glob("*.json")} if folder.is_dir() else {}
 

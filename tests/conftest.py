@@ -7,11 +7,14 @@ loop, a simulation) builds its own.
 
 import functools
 import json
+import logging
+import warnings
 
 import numpy as np
 import pytest
 
 import flapwing_pin as fp
+from flapwing_pin.cli import main as cli_main
 from flapwing_pin.flight.defaults import STATE_WEIGHTS
 
 PROTOTYPES = ("daedalus", "larus", "icarus")
@@ -109,3 +112,35 @@ def e9_analysis(e9_build):
     plant = sim.plant
     return prepare_flight(cfg.flight, plant.model, plant.aero, plant.coefficients,
                           sim.settings.dt).analysis
+
+
+# Warnings a process prints on its standard error (Python's default filters hide the rest).
+HIDDEN_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
+
+
+@pytest.fixture
+def flapwing(capfd, caplog):
+    """``flapwing(*argv)``: the command line in this process; ``(exit status, stdout, stderr)``.
+
+    ``stderr`` holds what a process's would: what the command printed, the log records at the
+    level the command line sets (errors only with ``--quiet``) and the warnings shown. A usage
+    error (argparse's ``SystemExit``) gives its exit status.
+    """
+    def run(*argv):
+        argv = [str(a) for a in argv]
+        level = logging.ERROR if "--quiet" in argv else logging.WARNING
+        capfd.readouterr()
+        with caplog.at_level(level), warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            caplog.clear()
+            try:
+                code = cli_main(argv)
+            except SystemExit as exit_:
+                code = 0 if exit_.code is None else exit_.code
+            logged = [f"{r.levelname} {r.name}: {r.getMessage()}\n" for r in caplog.records]
+        out, err = capfd.readouterr()
+        shown = [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n"
+                 for w in caught if not issubclass(w.category, HIDDEN_WARNINGS)]
+        return code, out, err + "".join(logged + shown)
+
+    return run

@@ -8,14 +8,12 @@ new one, never a mix, and no temporary file. Those writers are processes of thei
 """
 
 import json
-import logging
 import math
 import os
 import signal
 import subprocess
 import sys
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -44,38 +42,6 @@ from flapwing_pin.viewer.viewer import page_title
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
-
-
-# Warnings a process prints on its standard error (Python's default filters hide the rest).
-HIDDEN_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
-
-
-@pytest.fixture
-def flapwing(capfd, caplog):
-    """``flapwing(*argv)``: the command line in this process; ``(exit status, stdout, stderr)``.
-
-    ``stderr`` holds what a process's would: what the command printed, the log records at the
-    level the command line sets (errors only with ``--quiet``) and the warnings shown. A usage
-    error (argparse's ``SystemExit``) gives its exit status.
-    """
-    def run(*argv):
-        argv = [str(a) for a in argv]
-        level = logging.ERROR if "--quiet" in argv else logging.WARNING
-        capfd.readouterr()
-        with caplog.at_level(level), warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("default")
-            caplog.clear()
-            try:
-                code = cli_main(argv)
-            except SystemExit as exit_:
-                code = 0 if exit_.code is None else exit_.code
-            logged = [f"{r.levelname} {r.name}: {r.getMessage()}\n" for r in caplog.records]
-        out, err = capfd.readouterr()
-        shown = [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n"
-                 for w in caught if not issubclass(w.category, HIDDEN_WARNINGS)]
-        return code, out, err + "".join(logged + shown)
-
-    return run
 
 
 def _run(out: Path, duration: float):

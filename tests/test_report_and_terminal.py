@@ -2,10 +2,8 @@
 
 import hashlib
 import importlib.util
-import logging
 import re
 import subprocess
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -18,36 +16,6 @@ from flapwing_pin.experiment.run import run_experiment
 from flapwing_pin.sim.result import SimulationResult, read_csv
 
 ROOT = Path(__file__).resolve().parents[1]
-# Warnings a process prints on its standard error (Python's default filters hide the rest).
-HIDDEN_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
-
-
-@pytest.fixture
-def flapwing(capfd, caplog):
-    """``flapwing(*argv)``: the command line in this process; ``(exit status, stdout, stderr)``.
-
-    ``stderr`` holds what a process's would: what the command printed, the log records at the
-    level the command line sets (errors only with ``--quiet``) and the warnings shown. A usage
-    error (argparse's ``SystemExit``) gives its exit status.
-    """
-    def run(*argv):
-        argv = [str(a) for a in argv]
-        level = logging.ERROR if "--quiet" in argv else logging.WARNING
-        capfd.readouterr()
-        with caplog.at_level(level), warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("default")
-            caplog.clear()
-            try:
-                code = cli_main(argv)
-            except SystemExit as exit_:
-                code = 0 if exit_.code is None else exit_.code
-            logged = [f"{r.levelname} {r.name}: {r.getMessage()}\n" for r in caplog.records]
-        out, err = capfd.readouterr()
-        shown = [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}\n"
-                 for w in caught if not issubclass(w.category, HIDDEN_WARNINGS)]
-        return code, out, err + "".join(logged + shown)
-
-    return run
 
 
 def check_clean_tree(repo):
